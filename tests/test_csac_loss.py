@@ -1,0 +1,558 @@
+"""Behaviour of CSACLoss: every term against an independent computation, and SACLoss parity."""
+
+from __future__ import annotations
+
+import copy
+import doctest
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import Bounded, Categorical, OneHot
+from torchrl.modules import ProbabilisticActor, TanhNormal, TruncatedNormal
+from torchrl.objectives import HardUpdate, SACLoss, SoftUpdate, ValueEstimators
+
+import torchrl_csac.csac
+from torchrl_csac import CSACLoss
+
+from loss_builders import make_actor, make_batch, make_qvalue, N_ACT, N_OBS
+
+pytestmark = pytest.mark.filterwarnings("ignore:No target network updater")
+
+LOSS_KEYS = ("loss_actor", "loss_qvalue", "loss_alpha")
+
+
+def make_loss(**kwargs) -> CSACLoss:
+    kwargs.setdefault("beta", 0.1)
+    loss = CSACLoss(make_actor(), make_qvalue(), **kwargs)
+    loss.make_value_estimator(gamma=0.9)
+    return loss
+
+
+def perturb_prior(loss: CSACLoss, scale: float = 0.3) -> None:
+    """Make the prior differ from the actor, as a lagging prior does during training."""
+    with torch.no_grad():
+        for p in loss.prior_actor_network_params.values(True, True):
+            p.add_(torch.randn_like(p) * scale)
+
+
+def run_with_seed(loss, batch, seed=1):
+    torch.manual_seed(seed)
+    return loss(batch.clone())
+
+
+def grads_of(loss_value, params):
+    grads = torch.autograd.grad(loss_value, params, allow_unused=True, retain_graph=True)
+    return [g if g is not None else torch.zeros_like(p) for g, p in zip(grads, params)]
+
+
+def actor_gaussian(params, loss, obs):
+    """loc and scale of the pre-tanh Gaussian of the actor under ``params``."""
+    with params.to_module(loss.actor_network):
+        td = loss.actor_network.get_dist_params(TensorDict({"observation": obs}, obs.shape[:-1]))
+    return td["loc"], td["scale"]
+
+
+def gaussian_kl(mu, sigma, mu0, sigma0):
+    """Closed-form KL(N(mu, sigma^2) || N(mu0, sigma0^2)) summed over action dims."""
+    return (torch.log(sigma0 / sigma) + (sigma**2 + (mu - mu0) ** 2) / (2 * sigma0**2) - 0.5).sum(-1)
+
+
+# ----------------------------------------------------------------------------- outputs
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_outputs_have_sac_keys_plus_kl_and_beta_as_scalars(adaptive):
+    loss = make_loss(target_kl=0.05 if adaptive else None)
+    out = loss(make_batch(8))
+    expected = {*LOSS_KEYS, "alpha", "entropy", "kl", "beta"} | ({"loss_beta"} if adaptive else set())
+    assert set(out.keys()) == expected == set(loss.out_keys)
+    for key in expected:
+        assert out[key].shape == torch.Size([]) and torch.isfinite(out[key])
+    assert out["kl"] >= 0
+
+
+def test_sum_of_loss_terms_backpropagates_into_every_trained_parameter():
+    loss = make_loss(target_kl=0.05)
+    perturb_prior(loss)
+    out = loss(make_batch(8))
+    sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+    for name, p in loss.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, name
+
+
+# ----------------------------------------------------------------------------- SAC parity
+@pytest.mark.parametrize("kl_estimator", ["exact", "sample"])
+@pytest.mark.parametrize("num_qvalue_nets", [1, 2])
+def test_beta_zero_reproduces_sacloss_outputs_and_gradients_exactly(kl_estimator, num_qvalue_nets):
+    actor, qvalue = make_actor(), make_qvalue()
+    sac = SACLoss(actor, qvalue, num_qvalue_nets=num_qvalue_nets, loss_function="l2")
+    csac = CSACLoss(actor, qvalue, beta=0.0, num_qvalue_nets=num_qvalue_nets, loss_function="l2",
+                    kl_estimator=kl_estimator)
+    # Both share the actor's parameters; the critic ensembles are drawn afresh per loss: align them.
+    csac.qvalue_network_params.data.copy_(sac.qvalue_network_params.data)
+    csac.target_qvalue_network_params.data.copy_(sac.target_qvalue_network_params.data)
+    perturb_prior(csac)
+    for module in (sac, csac):
+        module.make_value_estimator(gamma=0.95)
+    batch = make_batch(16, done_every=5)
+    out_sac, out_csac = run_with_seed(sac, batch), run_with_seed(csac, batch)
+    for key in out_sac.keys():
+        torch.testing.assert_close(out_csac[key], out_sac[key], rtol=0, atol=0)
+    assert out_csac["kl"] > 0  # the KL is computed, only weighted by zero
+    for key in LOSS_KEYS:
+        g_sac = grads_of(out_sac[key], list(sac.parameters()))
+        g_csac = grads_of(out_csac[key], list(csac.parameters()))
+        for a, b in zip(g_sac, g_csac):
+            torch.testing.assert_close(b, a, rtol=0, atol=0)
+
+
+# ----------------------------------------------------------------------------- each term by hand
+@pytest.mark.parametrize("kl_estimator", ["exact", "sample"])
+def test_every_term_matches_an_independent_computation(kl_estimator):
+    gamma, beta, alpha = 0.9, 0.2, 0.3
+    loss = make_loss(beta=beta, alpha_init=alpha, kl_estimator=kl_estimator, target_kl=0.05)
+    perturb_prior(loss)
+    with torch.no_grad():  # distinct target critics, as after some SoftUpdate steps
+        loss.target_qvalue_network_params.apply_(lambda t: t.add_(0.1 * torch.randn_like(t)))
+    batch = make_batch(16, done_every=4)
+    out = run_with_seed(loss, batch)
+
+    torch.manual_seed(1)  # replay the loss's two draws: a' ~ π(·|s') for the target, then a ~ π(·|s)
+    obs, next_obs = batch["observation"], batch["next", "observation"]
+    mu_n, sig_n = actor_gaussian(loss.actor_network_params, loss, next_obs)
+    u_next = torch.distributions.Normal(mu_n, sig_n).rsample()
+    mu, sig = actor_gaussian(loss.actor_network_params, loss, obs)
+    u = torch.distributions.Normal(mu, sig).rsample()
+
+    def squashed_log_prob(u, mu, sig):
+        # change of variables for a = tanh(u): log N(u) - sum log(1 - tanh(u)^2)
+        log_det = 2 * (math.log(2) - u - torch.nn.functional.softplus(-2 * u))
+        return (torch.distributions.Normal(mu, sig).log_prob(u) - log_det).sum(-1)
+
+    def kl_at(mu, sig, o, u):
+        mu0, sig0 = actor_gaussian(loss.prior_actor_network_params, loss, o)
+        if kl_estimator == "exact":
+            return gaussian_kl(mu, sig, mu0, sig0)
+        normal, prior = torch.distributions.Normal(mu, sig), torch.distributions.Normal(mu0, sig0)
+        return (normal.log_prob(u) - prior.log_prob(u)).sum(-1)
+
+    def ensemble(params, o, a):
+        values = []
+        for i in range(params.shape[0]):
+            with params[i].to_module(loss.qvalue_network):
+                td = TensorDict({"observation": o, "action": a}, o.shape[:-1])
+                values.append(loss.qvalue_network(td)["state_action_value"].squeeze(-1))
+        return torch.stack(values)
+
+    with torch.no_grad():
+        kl_next = kl_at(mu_n, sig_n, next_obs, u_next)
+        soft_v = (ensemble(loss.target_qvalue_network_params, next_obs, torch.tanh(u_next)).min(0)[0]
+                  - alpha * squashed_log_prob(u_next, mu_n, sig_n) - beta * kl_next)
+        not_term = (~batch["next", "terminated"]).float().squeeze(-1)
+        y = batch["next", "reward"].squeeze(-1) + gamma * not_term * soft_v
+    q_pred = ensemble(loss.qvalue_network_params, obs, batch["action"])
+    expected_qvalue = ((q_pred - y) ** 2).sum(0).mean()
+    log_prob = squashed_log_prob(u, mu, sig)
+    kl = kl_at(mu, sig, obs, u)
+    min_q = ensemble(loss.qvalue_network_params.detach(), obs, torch.tanh(u)).min(0)[0]
+    expected_actor = (alpha * log_prob - min_q + beta * kl).mean()
+    expected_alpha = (-math.log(alpha) * (log_prob + N_ACT * -1.0)).mean()
+    expected_beta = (-math.log(beta) * (kl - 0.05)).mean()
+
+    tol = dict(rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(out["loss_qvalue"], expected_qvalue, **tol)
+    torch.testing.assert_close(out["loss_actor"], expected_actor, **tol)
+    torch.testing.assert_close(out["loss_alpha"], expected_alpha.detach(), **tol)
+    torch.testing.assert_close(out["loss_beta"], expected_beta.detach(), **tol)
+    torch.testing.assert_close(out["kl"], kl.mean().detach(), **tol)
+    torch.testing.assert_close(out["entropy"], -log_prob.mean().detach(), **tol)
+    torch.testing.assert_close(out["alpha"], torch.tensor(alpha), **tol)
+    torch.testing.assert_close(out["beta"], torch.tensor(beta), **tol)
+
+
+def test_exact_kl_matches_closed_form_gaussian_kl_for_known_parameters():
+    loss = make_loss(prior_update="manual")
+    perturb_prior(loss, scale=0.5)
+    batch = make_batch(32)
+    out = loss(batch)
+    mu, sig = actor_gaussian(loss.actor_network_params, loss, batch["observation"])
+    mu0, sig0 = actor_gaussian(loss.prior_actor_network_params, loss, batch["observation"])
+    # the textbook form: sum_i log(s0/s) + (s^2 + (m - m0)^2) / (2 s0^2) - 1/2
+    torch.testing.assert_close(out["kl"], gaussian_kl(mu, sig, mu0, sig0).mean().detach())
+    known = gaussian_kl(torch.zeros(1), torch.ones(1), torch.ones(1), torch.full((1,), 2.0))
+    torch.testing.assert_close(known, torch.tensor(math.log(2) + 2 / 8 - 0.5))
+
+
+def test_kl_is_zero_right_after_the_prior_is_refreshed():
+    loss = make_loss(prior_update="manual")
+    perturb_prior(loss)
+    batch = make_batch(8)
+    assert loss(batch)["kl"] > 0
+    loss.update_prior()
+    assert loss(batch)["kl"] == 0
+    step = make_loss(prior_update="step")
+    perturb_prior(step)
+    assert step(batch)["kl"] == 0  # "step" copies the actor before each update: a near no-op
+
+
+def test_sampled_kl_agrees_with_exact_kl_in_expectation():
+    exact, sample = make_loss(prior_update="manual"), make_loss(prior_update="manual", kl_estimator="sample")
+    sample.load_state_dict(exact.state_dict())
+    perturb_prior(exact, scale=0.2)
+    sample.prior_actor_network_params.data.copy_(exact.prior_actor_network_params.data)
+    batch = make_batch(1).expand(20000).clone()  # one state, many draws
+    kl_exact = exact.actor_loss(batch)[1]["kl"]
+    kl_sampled = sample.actor_loss(batch)[1]["kl"]
+    assert torch.allclose(kl_exact, kl_exact[0])
+    stderr = kl_sampled.std() / math.sqrt(kl_sampled.numel())
+    assert abs(kl_sampled.mean() - kl_exact[0]) < 4 * stderr
+    assert kl_sampled.std() > 0
+
+
+# ----------------------------------------------------------------------------- gradients
+def test_each_term_sends_gradients_only_to_its_own_parameters():
+    loss = make_loss(target_kl=0.05)
+    perturb_prior(loss)
+    out = loss(make_batch(8))
+    groups = {
+        "actor": list(loss.actor_network_params.values(True, True)),
+        "qvalue": list(loss.qvalue_network_params.values(True, True)),
+        "alpha": [loss.log_alpha],
+        "beta": [loss.log_beta],
+    }
+    owner = {"loss_actor": "actor", "loss_qvalue": "qvalue", "loss_alpha": "alpha", "loss_beta": "beta"}
+    for key, own in owner.items():
+        for group, params in groups.items():
+            grads = torch.autograd.grad(out[key], params, allow_unused=True, retain_graph=True)
+            touched = any(g is not None and g.abs().sum() > 0 for g in grads)
+            assert touched == (group == own), (key, group)
+    frozen = [*loss.prior_actor_network_params.values(True, True),
+              *loss.target_qvalue_network_params.values(True, True)]
+    assert not any(t.requires_grad for t in frozen)
+
+
+def test_kl_term_pulls_the_actor_towards_the_prior():
+    loss = make_loss(beta=1.0, prior_update="manual")
+    perturb_prior(loss, scale=0.5)
+    batch = make_batch(64)
+    params = list(loss.actor_network_params.values(True, True))
+    kl = loss.actor_loss(batch)[1]["kl"].mean()
+    kl_with_grad = loss._sample_with_kl(batch)[2].mean()
+    grads = torch.autograd.grad(kl_with_grad, params)
+    with torch.no_grad():
+        for p, g in zip(params, grads):
+            p.sub_(0.01 * g)
+    assert loss.actor_loss(batch)[1]["kl"].mean() < kl
+
+
+# ----------------------------------------------------------------------------- prior schedules
+def max_abs_diff(a, b) -> float:
+    return max((x - y).abs().max().item() for x, y in zip(a.values(True, True), b.values(True, True)))
+
+
+def prior_and_actor(loss):
+    return loss.prior_actor_network_params.data.clone(), loss.actor_network_params.data.clone()
+
+
+def test_soft_schedule_moves_the_prior_by_tau_towards_the_actor_each_update():
+    loss = make_loss(prior_update="soft", prior_tau=0.1)
+    perturb_prior(loss)
+    prior, actor = prior_and_actor(loss)
+    loss(make_batch(4))
+    expected = prior.apply(lambda p, a: p + 0.1 * (a - p), actor)
+    assert max_abs_diff(loss.prior_actor_network_params.data, expected) < 1e-6
+    with torch.no_grad():  # evaluating without gradients does not count as an update
+        loss(make_batch(4))
+    assert max_abs_diff(loss.prior_actor_network_params.data, expected) < 1e-6
+    assert loss.prior_updates == 1
+
+
+def test_hard_schedule_copies_the_actor_only_every_period_updates():
+    loss = make_loss(prior_update="hard", prior_period=3)
+    optim = torch.optim.SGD(loss.actor_network_params.values(True, True), lr=0.1)
+    copied = []
+    for _ in range(7):
+        before = loss.prior_actor_network_params.data.clone()
+        out = loss(make_batch(4))
+        copied.append(not (loss.prior_actor_network_params.data == before).all())
+        optim.zero_grad()
+        out["loss_actor"].backward()
+        optim.step()
+    # update 0 copies an identical actor (no change); updates 3 and 6 copy the trained actor.
+    assert copied == [False, False, False, True, False, False, True]
+    assert loss.prior_updates == 7
+
+
+def test_manual_schedule_moves_the_prior_only_when_update_prior_is_called():
+    loss = make_loss(prior_update="manual")
+    perturb_prior(loss)
+    prior, actor = prior_and_actor(loss)
+    for _ in range(3):
+        loss(make_batch(4))
+    assert (loss.prior_actor_network_params.data == prior).all()
+    loss.update_prior(0.25)
+    expected = prior.apply(lambda p, a: p + 0.25 * (a - p), actor)
+    assert max_abs_diff(loss.prior_actor_network_params.data, expected) < 1e-6
+    loss.update_prior()
+    assert (loss.prior_actor_network_params.data == actor).all()
+
+
+@pytest.mark.parametrize("updater", [SoftUpdate, HardUpdate])
+def test_target_updaters_leave_the_prior_untouched(updater):
+    loss = make_loss(prior_update="manual")
+    perturb_prior(loss)
+    prior = loss.prior_actor_network_params.data.clone()
+    target = loss.target_qvalue_network_params.data.clone()
+    with torch.no_grad():
+        loss.qvalue_network_params.apply_(lambda t: t.add_(1.0))
+    kwargs = {"eps": 0.5} if updater is SoftUpdate else {"value_network_update_interval": 1}
+    up = updater(loss, **kwargs)
+    up.step()
+    assert (loss.prior_actor_network_params.data == prior).all()
+    assert not (loss.target_qvalue_network_params.data == target).all()
+
+
+# ----------------------------------------------------------------------------- adaptive beta
+@pytest.mark.parametrize("target_kl, direction", [(1e-4, 1), (10.0, -1)])
+def test_adaptive_beta_rises_when_kl_exceeds_target_and_falls_below(target_kl, direction):
+    loss = make_loss(beta=0.1, target_kl=target_kl, prior_update="manual")
+    perturb_prior(loss, scale=0.3)  # KL is then well above 1e-4 and well below 10 nats
+    optim = torch.optim.Adam([loss.log_beta], lr=0.05)
+    for _ in range(5):
+        out = loss(make_batch(16))
+        optim.zero_grad()
+        out["loss_beta"].backward()
+        optim.step()
+    assert 1e-4 < out["kl"] < 10.0
+    assert math.copysign(1, loss._beta.item() - 0.1) == direction
+
+
+# ----------------------------------------------------------------------------- TorchRL contracts
+def test_vmap_and_loop_over_critics_give_the_same_outputs():
+    actor, qvalue = make_actor(), make_qvalue()
+    a = CSACLoss(actor, qvalue)
+    b = CSACLoss(actor, qvalue, deactivate_vmap=True)
+    b.load_state_dict(a.state_dict())
+    for module in (a, b):
+        module.make_value_estimator(gamma=0.9)
+    perturb_prior(a)
+    b.prior_actor_network_params.data.copy_(a.prior_actor_network_params.data)
+    batch = make_batch(8)
+    out_a, out_b = run_with_seed(a, batch), run_with_seed(b, batch)
+    for key in out_a.keys():
+        torch.testing.assert_close(out_a[key], out_b[key])
+
+
+def test_state_dict_round_trip_restores_prior_alpha_beta_and_schedule_counter():
+    loss = make_loss(target_kl=0.05, prior_update="hard", prior_period=2)
+    perturb_prior(loss)
+    with torch.no_grad():
+        loss.log_alpha.fill_(-1.5)
+        loss.log_beta.fill_(-2.5)
+    for _ in range(3):
+        loss(make_batch(4))
+    state = copy.deepcopy(loss.state_dict())
+    assert {"log_beta", "target_kl", "prior_updates"} <= set(state)
+    assert any(k.startswith("prior_actor_network_params.") for k in state)
+    fresh = make_loss(target_kl=0.05, prior_update="hard", prior_period=2)
+    fresh.load_state_dict(state)
+    assert fresh.prior_updates == 3 and fresh.log_alpha == -1.5 and fresh.log_beta == -2.5
+    assert (fresh.prior_actor_network_params.data == loss.prior_actor_network_params.data).all()
+    batch = make_batch(8)
+    out, out_fresh = run_with_seed(loss, batch), run_with_seed(fresh, batch)
+    for key in out.keys():
+        torch.testing.assert_close(out[key], out_fresh[key])
+
+
+def test_set_keys_accepts_nested_keys():
+    obs, act, rew = ("agent", "obs"), ("agent", "act"), ("agent", "rew")
+    actor = make_actor(obs_key=obs, action_key=act)
+    qvalue = make_qvalue(obs_key=obs, action_key=act, out_key=("agent", "q"))
+    loss = CSACLoss(actor, qvalue, action_spec=actor.spec[act])
+    loss.set_keys(action=act, state_action_value=("agent", "q"), reward=rew, priority=("agent", "td"))
+    loss.make_value_estimator(gamma=0.9)
+    batch = make_batch(8, obs_key=obs, action_key=act, reward_key=rew)
+    out = loss(batch)
+    assert torch.isfinite(out["loss_qvalue"]) and out["kl"] >= 0
+    assert batch["agent", "td"].shape == (8,)
+
+
+def test_keyword_call_returns_the_out_keys_in_order():
+    loss = make_loss()
+    batch = make_batch(8)
+    kwargs = {"_".join(k) if isinstance(k, tuple) else k: batch[k] for k in loss.in_keys}
+    outputs = loss(**kwargs)
+    assert len(outputs) == len(loss.out_keys)
+    by_td = run_with_seed(loss, batch)
+    torch.manual_seed(1)
+    outputs = loss(**kwargs)
+    for name, value in zip(loss.out_keys, outputs):
+        torch.testing.assert_close(value, by_td[name])
+
+
+@pytest.mark.parametrize("reduction", ["mean", "sum", "none"])
+def test_reductions_shape_every_loss_term(reduction):
+    loss = make_loss(reduction=reduction, target_kl=0.05, scalar_output_mode="non_tensor"
+                     if reduction == "none" else None)
+    out = loss(make_batch(6))
+    shape = (6,) if reduction == "none" else ()
+    for key in (*LOSS_KEYS, "loss_beta"):
+        assert out[key].shape == shape, key
+    if reduction == "none":
+        assert float(out["kl"]) >= 0
+    mean = make_loss(target_kl=0.05)
+    mean.load_state_dict(loss.state_dict())
+    batch = make_batch(6)
+    out_red, out_mean = run_with_seed(loss, batch), run_with_seed(mean, batch)
+    for key in (*LOSS_KEYS, "loss_beta"):
+        reduced = {"mean": out_red[key], "sum": out_red[key] / 6, "none": out_red[key].mean()}[reduction]
+        torch.testing.assert_close(reduced, out_mean[key])
+
+
+def test_batches_of_shape_b_t_with_a_mask_ignore_masked_steps():
+    loss = make_loss(target_kl=0.05)
+    batch = make_batch(4, 5, done_every=5)
+    mask = torch.ones(4, 5, 1, dtype=torch.bool)
+    mask[:, 3:] = False
+    batch["collector", "mask"] = mask
+    out = run_with_seed(loss, batch)
+    # garbage in masked steps must not leak into any term
+    poisoned = batch.clone()
+    poisoned["observation"][:, 3:] = 1e3
+    poisoned["action"][:, 3:] = 0.99
+    out_poisoned = run_with_seed(loss, poisoned)
+    for key in (*LOSS_KEYS, "loss_beta"):
+        assert out[key].shape == ()
+        torch.testing.assert_close(out[key], out_poisoned[key])
+
+
+@pytest.mark.parametrize("num_qvalue_nets", [1, 2, 5])
+def test_any_number_of_critics_each_regressed_on_the_shared_target(num_qvalue_nets):
+    loss = make_loss(num_qvalue_nets=num_qvalue_nets)
+    assert loss.qvalue_network_params.shape[0] == num_qvalue_nets
+    batch = make_batch(8)
+    out = loss(batch)
+    out["loss_qvalue"].backward()
+    grads = [p.grad for p in loss.qvalue_network_params.values(True, True)]
+    assert all(g.shape[0] == num_qvalue_nets and (g.flatten(1).abs().sum(1) > 0).all() for g in grads)
+
+
+@pytest.mark.parametrize("estimator", [ValueEstimators.TD0, ValueEstimators.TD1, ValueEstimators.TDLambda])
+def test_every_supported_value_estimator_builds_the_kl_regularised_target(estimator):
+    gamma, lmbda = 0.9, 0.8
+    loss = make_loss(beta=0.5, prior_update="manual")
+    perturb_prior(loss)
+    kwargs = {"gamma": gamma} | ({"lmbda": lmbda} if estimator is ValueEstimators.TDLambda else {})
+    loss.make_value_estimator(estimator, **kwargs)
+    batch = make_batch(3, 6, done_every=4)  # episodes end inside the time dimension
+    torch.manual_seed(1)
+    target = loss._compute_target_v2(batch.clone())
+    # independent recursion over time, from the same next-state values
+    torch.manual_seed(1)
+    next_td = batch["next"].copy()
+    action, log_prob, kl = loss._sample_with_kl(next_td)
+    next_td["action"] = action
+    q = loss._vmap_qnetworkN0(next_td, loss.target_qvalue_network_params)["state_action_value"]
+    v = ((q - loss._alpha * log_prob.unsqueeze(-1)).min(0)[0] - loss._beta * kl.unsqueeze(-1)).squeeze(-1)
+    r = batch["next", "reward"].squeeze(-1)
+    nt = (~batch["next", "terminated"]).float().squeeze(-1)
+    nd = (~batch["next", "done"]).float().squeeze(-1)
+    lam = {ValueEstimators.TD0: 0.0, ValueEstimators.TD1: 1.0, ValueEstimators.TDLambda: lmbda}[estimator]
+    expected = torch.zeros_like(r)
+    g_next = v[:, -1]
+    for t in reversed(range(r.shape[1])):
+        # G_t = r_t + γ (1-term) [(1-λ) v_{t+1} + λ G_{t+1}], with G_{t+1} = v_{t+1} at episode ends
+        bootstrap = torch.where(nd[:, t].bool(), (1 - lam) * v[:, t] + lam * g_next, v[:, t])
+        expected[:, t] = r[:, t] + gamma * nt[:, t] * bootstrap
+        g_next = expected[:, t]
+    torch.testing.assert_close(target, expected, rtol=1e-5, atol=1e-5)
+    assert torch.isfinite(loss(batch)["loss_qvalue"])
+
+
+def test_prioritized_weights_scale_the_terms_and_td_error_is_written():
+    loss = make_loss(target_kl=0.05)
+    batch = make_batch(8)
+    out = run_with_seed(loss, batch)
+    assert batch.get("td_error", None) is None
+    weighted = batch.clone()
+    weighted["priority_weight"] = torch.arange(8.0)
+    torch.manual_seed(1)
+    out_w = loss(weighted)
+    assert weighted["td_error"].shape == (8,) and (weighted["td_error"] >= 0).all()
+    unweighted = make_loss(target_kl=0.05, reduction="none", scalar_output_mode="exclude")
+    unweighted.load_state_dict(loss.state_dict())
+    per_sample = run_with_seed(unweighted, batch)
+    for key in (*LOSS_KEYS, "loss_beta"):
+        # TorchRL's weighted mean: sum(w * loss) / sum(w)
+        weights = torch.arange(8.0)
+        torch.testing.assert_close(out_w[key], (per_sample[key] * weights).sum() / weights.sum())
+    assert not torch.allclose(out_w["loss_actor"], out["loss_actor"])
+
+
+def test_loss_moves_with_to_including_the_prior():
+    loss = make_loss().to(torch.float64)
+    assert all(t.dtype == torch.float64 for t in loss.prior_actor_network_params.values(True, True))
+
+
+def test_compiled_forward_matches_eager():
+    loss = make_loss(target_kl=0.05, prior_update="hard", prior_period=2)
+    perturb_prior(loss)
+    twin = make_loss(target_kl=0.05, prior_update="hard", prior_period=2)
+    twin.load_state_dict(loss.state_dict())
+    compiled = torch.compile(twin, fullgraph=False)
+    batch = make_batch(8)
+    for _ in range(3):
+        eager_out, compiled_out = run_with_seed(loss, batch), run_with_seed(compiled, batch)
+        for key in eager_out.keys():
+            torch.testing.assert_close(compiled_out[key], eager_out[key], rtol=1e-5, atol=1e-5)
+    assert twin.prior_updates == loss.prior_updates == 3
+    assert max_abs_diff(twin.prior_actor_network_params.data, loss.prior_actor_network_params.data) < 1e-6
+
+
+# ----------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"beta": -0.1}, "beta must be >= 0"),
+        ({"beta": 0.0, "target_kl": 0.1}, "target_kl must be > 0 and beta > 0"),
+        ({"target_kl": -1.0}, "target_kl must be > 0"),
+        ({"prior_update": "polyak"}, "prior_update must be one of ('soft', 'hard', 'step', 'manual')"),
+        ({"prior_tau": 0.0}, "prior_tau must be in (0, 1]"),
+        ({"prior_period": 0}, "prior_period must be an integer >= 1"),
+        ({"kl_estimator": "mc"}, "kl_estimator must be one of ('exact', 'sample')"),
+        ({"loss_function": "huber"}, "loss_function must be one of ('l1', 'l2', 'smooth_l1')"),
+        ({"skip_done_states": True}, "skip_done_states=True is not supported"),
+    ],
+)
+def test_bad_arguments_fail_with_one_line_naming_them(kwargs, message):
+    with pytest.raises(ValueError) as err:
+        make_loss(**kwargs)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("spec", [Categorical(4), OneHot(4)])
+def test_discrete_action_spec_is_rejected(spec):
+    with pytest.raises(ValueError, match="needs a continuous action spec"):
+        CSACLoss(make_actor(), make_qvalue(), action_spec=spec)
+
+
+def test_exact_kl_rejects_a_policy_without_closed_form_kl_but_sampling_accepts_it():
+    actor = make_actor()
+    truncated = ProbabilisticActor(actor.module[0], in_keys=["loc", "scale"], spec=Bounded(-1, 1, (N_ACT,)),
+                                   distribution_class=TruncatedNormal, return_log_prob=True)
+    with pytest.raises(ValueError, match="kl_estimator='exact' needs a closed-form KL"):
+        CSACLoss(truncated, make_qvalue())
+    CSACLoss(truncated, make_qvalue(), kl_estimator="sample")
+
+
+def test_missing_tensordict_key_raises_keyerror_naming_it():
+    loss = make_loss()
+    batch = make_batch(4)
+    del batch["next", "reward"]
+    with pytest.raises(KeyError, match=r"missing \('next', 'reward'\)"):
+        loss(batch)
+
+
+def test_docstring_example_runs():
+    result = doctest.testmod(torchrl_csac.csac, optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0

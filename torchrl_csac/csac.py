@@ -1,0 +1,424 @@
+"""Conservative Soft Actor-Critic loss: SAC with a reverse-KL penalty towards a lagging prior policy."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+import torch.distributions as D
+from tensordict import TensorDict, TensorDictBase, TensorDictParams
+from tensordict.nn import dispatch, ProbabilisticTensorDictSequential, TensorDictModule
+from tensordict.utils import NestedKey, unravel_key
+from torch import Tensor
+from torchrl._utils import is_compiling
+from torchrl.data.tensor_specs import Composite, TensorSpec
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules.distributions import IndependentNormal, TanhNormal
+from torchrl.objectives.sac import compute_rsample_log_prob, SACLoss
+
+PRIOR_UPDATES = ("soft", "hard", "step", "manual")
+KL_ESTIMATORS = ("exact", "sample")
+LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
+# Policies whose pre-squash distributions have a closed-form KL in torch.distributions.
+_CLOSED_FORM_KL = (TanhNormal, IndependentNormal, D.Normal)
+
+
+class CSACLoss(SACLoss):
+    r"""Conservative Soft Actor-Critic (CSAC) loss.
+
+    Presented in "Effective Reinforcement Learning Control using Conservative Soft Actor-Critic",
+    Yuan et al., 2025, https://arxiv.org/abs/2505.03356.
+
+    CSAC is SAC whose per-step objective is regularised by a relative-entropy term towards a prior
+    policy :math:`\pi_0`, a frozen, lagging copy of the actor kept inside the loss:
+    :math:`r + \alpha \mathcal{H}(\pi) - \beta\,\mathrm{KL}(\pi \,\|\, \pi_0)`. The penalty enters
+    the critic target,
+
+    .. math::
+
+        y = r + \gamma (1 - d) \big[\min_j \bar Q_j(s', a') - \alpha \log \pi(a'|s')
+            - \beta\,\mathrm{KL}_{s'}(\pi \,\|\, \pi_0)\big],
+
+    and the actor loss, :math:`\alpha \log \pi(a|s) - \min_i Q_i(s, a) + \beta\,\mathrm{KL}_s(\pi \,\|\, \pi_0)`.
+    With ``beta=0`` every output equals :class:`~torchrl.objectives.SACLoss`'s.
+
+    The prior is refreshed by the loss itself at the start of every ``forward`` run with gradients
+    enabled (one per optimisation step in a standard loop), so a SAC training loop needs no other
+    change. It must lag the actor: a prior equal to the actor has zero KL and zero KL gradient, and
+    CSAC then is SAC. The prior is not a ``target_*`` parameter set, so
+    :class:`~torchrl.objectives.SoftUpdate` and :class:`~torchrl.objectives.HardUpdate` leave it alone.
+
+    Args:
+        actor_network (ProbabilisticTensorDictSequential): the stochastic actor, typically a
+            :class:`~torchrl.modules.ProbabilisticActor` with a
+            :class:`~torchrl.modules.TanhNormal` distribution.
+        qvalue_network (TensorDictModule or list of TensorDictModule): the Q(s, a) network. One
+            module is copied ``num_qvalue_nets`` times with fresh weights and run through ``vmap``.
+
+    Keyword Args:
+        beta (float, optional): weight of the KL penalty (the paper's :math:`\tau`); the initial
+            value when ``target_kl`` is set. Defaults to ``0.01``.
+        target_kl (float, optional): if given, :math:`\log\beta` becomes a parameter trained by dual
+            ascent towards this KL (nats per state), through the extra ``loss_beta`` output.
+            Defaults to ``None`` (fixed :math:`\beta`).
+        prior_update (str, optional): how the prior follows the actor. ``"soft"``:
+            :math:`\pi_0 \leftarrow (1-\tau)\pi_0 + \tau\pi_\theta` at every update; ``"hard"``:
+            :math:`\pi_0 \leftarrow \pi_\theta` every ``prior_period`` updates; ``"step"``: copied
+            before every update (the KL is then zero: an ablation, not a method); ``"manual"``: only
+            when :meth:`update_prior` is called. Defaults to ``"soft"``.
+        prior_tau (float, optional): Polyak weight of the actor in the ``"soft"`` schedule.
+            Defaults to ``0.005``.
+        prior_period (int, optional): updates between copies in the ``"hard"`` schedule.
+            Defaults to ``1000``.
+        kl_estimator (str, optional): ``"exact"`` computes the KL in closed form on the pre-tanh
+            Normals (the tanh squashing, shared by both policies, leaves the KL unchanged);
+            ``"sample"`` uses :math:`\log\pi(a|s) - \log\pi_0(a|s)` at the reparameterised action,
+            scored on its pre-tanh sample. Defaults to ``"exact"``.
+        num_qvalue_nets (int, optional): number of critics. Defaults to ``2``.
+        loss_function (str, optional): critic regression loss, one of ``"l1"``, ``"l2"``,
+            ``"smooth_l1"``. Defaults to ``"l2"``.
+        alpha_init (float, optional): initial entropy temperature. Defaults to ``1.0``.
+        fixed_alpha (bool, optional): keep :math:`\alpha` at ``alpha_init``. Defaults to ``False``.
+        target_entropy (float or str, optional): target entropy of the :math:`\alpha` loss;
+            ``"auto"`` is :math:`-\dim(\mathcal{A})`. Defaults to ``"auto"``.
+        action_spec (TensorSpec, optional): the action spec; read from the actor when omitted.
+            Defaults to ``None``.
+        **kwargs: any other :class:`~torchrl.objectives.SACLoss` keyword argument (``reduction``,
+            ``min_alpha``, ``max_alpha``, ``delay_qvalue``, ``deactivate_vmap``,
+            ``use_prioritized_weights``, ``scalar_output_mode``, ...), except ``skip_done_states``.
+
+    The output holds ``loss_actor``, ``loss_qvalue``, ``loss_alpha`` (and ``loss_beta`` when
+    :math:`\beta` adapts), whose sum is the full objective, and the detached metrics ``alpha``,
+    ``entropy``, ``kl`` (mean KL at the sampled states) and ``beta``.
+
+    Examples:
+        >>> import torch
+        >>> from torch import nn
+        >>> from tensordict import TensorDict
+        >>> from tensordict.nn import NormalParamExtractor, TensorDictModule
+        >>> from torchrl.data import Bounded
+        >>> from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+        >>> from torchrl.objectives import SoftUpdate
+        >>> from torchrl_csac import CSACLoss
+        >>> n_obs, n_act = 3, 2
+        >>> actor = ProbabilisticActor(
+        ...     TensorDictModule(
+        ...         nn.Sequential(MLP(n_obs, 2 * n_act, num_cells=[32]), NormalParamExtractor()),
+        ...         in_keys=["observation"], out_keys=["loc", "scale"]),
+        ...     in_keys=["loc", "scale"], spec=Bounded(-1, 1, (n_act,)),
+        ...     distribution_class=TanhNormal, return_log_prob=True)
+        >>> qvalue = ValueOperator(MLP(n_obs + n_act, 1, num_cells=[32]),
+        ...     in_keys=["observation", "action"])
+        >>> loss = CSACLoss(actor, qvalue, beta=0.05)
+        >>> loss.make_value_estimator(gamma=0.99)
+        >>> target_updater = SoftUpdate(loss, eps=0.995)
+        >>> batch = TensorDict({
+        ...     "observation": torch.randn(8, n_obs),
+        ...     "action": torch.rand(8, n_act) * 2 - 1,
+        ...     "next": {
+        ...         "observation": torch.randn(8, n_obs),
+        ...         "reward": torch.randn(8, 1),
+        ...         "done": torch.zeros(8, 1, dtype=torch.bool),
+        ...         "terminated": torch.zeros(8, 1, dtype=torch.bool),
+        ...     }}, [8])
+        >>> out = loss(batch)
+        >>> sorted(out.keys())
+        ['alpha', 'beta', 'entropy', 'kl', 'loss_actor', 'loss_alpha', 'loss_qvalue']
+        >>> sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+    """
+
+    @dataclass
+    class _AcceptedKeys(SACLoss._AcceptedKeys):
+        """The tensordict keys CSAC reads and writes: the same as :class:`~torchrl.objectives.SACLoss`'s.
+
+        Attributes:
+            action (NestedKey): the action. Defaults to ``"action"``.
+            state_action_value (NestedKey): the critics' output. Defaults to ``"state_action_value"``.
+            log_prob (NestedKey): the actor's log-probability. Defaults to the actor's own key.
+            priority (NestedKey): where the TD error is written for prioritized replay.
+                Defaults to ``"td_error"``.
+            priority_weight (NestedKey): importance weights from a prioritized sampler.
+                Defaults to ``"priority_weight"``.
+            reward, done, terminated (NestedKey): read under ``"next"`` by the value estimator.
+                Default to ``"reward"``, ``"done"``, ``"terminated"``.
+            value (NestedKey): the next-state value handed to the value estimator.
+                Defaults to ``"state_value"``.
+        """
+
+    default_keys = _AcceptedKeys
+    tensor_keys: _AcceptedKeys
+    prior_actor_network_params: TensorDictParams
+
+    def __init__(
+        self,
+        actor_network: ProbabilisticTensorDictSequential,
+        qvalue_network: TensorDictModule | list[TensorDictModule],
+        *,
+        beta: float = 0.01,
+        target_kl: float | None = None,
+        prior_update: str = "soft",
+        prior_tau: float = 0.005,
+        prior_period: int = 1000,
+        kl_estimator: str = "exact",
+        num_qvalue_nets: int = 2,
+        loss_function: str = "l2",
+        alpha_init: float = 1.0,
+        fixed_alpha: bool = False,
+        target_entropy: str | float = "auto",
+        action_spec: TensorSpec | None = None,
+        **kwargs,
+    ) -> None:
+        _check_arguments(
+            beta=beta,
+            target_kl=target_kl,
+            prior_update=prior_update,
+            prior_tau=prior_tau,
+            prior_period=prior_period,
+            kl_estimator=kl_estimator,
+            loss_function=loss_function,
+            skip_done_states=kwargs.get("skip_done_states", False),
+        )
+        _check_policy(actor_network, action_spec, kl_estimator)
+        super().__init__(
+            actor_network,
+            qvalue_network,
+            num_qvalue_nets=num_qvalue_nets,
+            loss_function=loss_function,
+            alpha_init=alpha_init,
+            fixed_alpha=fixed_alpha,
+            target_entropy=target_entropy,
+            action_spec=action_spec,
+            **kwargs,
+        )
+        device = self.log_alpha.device
+        self.prior_update = prior_update
+        self.kl_estimator = kl_estimator
+        self.prior_period = prior_period
+        self.prior_actor_network_params = TensorDictParams(
+            self.actor_network_params.data.clone(), no_convert=True
+        )
+        self.register_buffer("prior_tau", torch.tensor(prior_tau, device=device))
+        self.register_buffer("prior_updates", torch.zeros((), dtype=torch.long, device=device))
+        self.adaptive_beta = target_kl is not None
+        if self.adaptive_beta:
+            self.log_beta = torch.nn.Parameter(torch.tensor(math.log(beta), device=device))
+            self.register_buffer("target_kl", torch.tensor(float(target_kl), device=device))
+        else:
+            self.register_buffer("beta", torch.tensor(float(beta), device=device))
+
+    @property
+    def _beta(self) -> Tensor:
+        if self.adaptive_beta:
+            return self.log_beta.detach().exp()
+        return self.beta
+
+    @property
+    def out_keys(self):
+        if self._out_keys is None:
+            keys = ["loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy", "kl", "beta"]
+            if self.adaptive_beta:
+                keys.insert(3, "loss_beta")
+            self._out_keys = keys
+        return self._out_keys
+
+    @out_keys.setter
+    def out_keys(self, values):
+        self._out_keys = values
+
+    # ---------------------------------------------------------------- the prior policy π₀
+    @torch.no_grad()
+    def update_prior(self, weight: float | Tensor = 1.0) -> None:
+        """Move the prior towards the actor: ``prior <- (1 - weight) * prior + weight * actor``.
+
+        ``weight=1`` (the default) copies the actor. This is the whole update for
+        ``prior_update="manual"``; the other schedules call it from ``forward``.
+        """
+        self.prior_actor_network_params.lerp_(self.actor_network_params.data, weight)
+
+    def _advance_prior(self) -> None:
+        if self.prior_update == "manual" or not torch.is_grad_enabled():
+            return
+        if self.prior_update == "soft":
+            weight = self.prior_tau
+        elif self.prior_update == "hard":
+            # A tensor weight of 0 or 1 instead of a Python branch keeps this compile-friendly.
+            weight = (self.prior_updates % self.prior_period == 0).to(self.prior_tau.dtype)
+        else:  # "step"
+            weight = 1.0
+        self.update_prior(weight)
+        self.prior_updates.add_(1)
+
+    def _policy_dist(self, tensordict: TensorDictBase, params: TensorDictParams) -> D.Distribution:
+        with set_exploration_type(ExplorationType.RANDOM), params.to_module(
+            self.actor_network, preserve_module_state=False
+        ):
+            return self.actor_network.get_dist(tensordict)
+
+    def _sample_with_kl(self, tensordict: TensorDictBase) -> tuple[Tensor, Tensor, Tensor]:
+        """Draw a reparameterised action from π(·|s); return it, its log-prob and KL(π‖π₀) at s."""
+        dist = self._policy_dist(tensordict, self.actor_network_params)
+        with torch.no_grad():
+            prior = self._policy_dist(
+                tensordict.select(*self.actor_network.in_keys, strict=False),
+                self.prior_actor_network_params,
+            )
+        if self.kl_estimator == "exact":
+            action, log_prob = compute_rsample_log_prob(dist)
+            kl = D.kl_divergence(_pre_squash(dist), _pre_squash(prior))
+            kl = _sum_rightmost(kl, kl.ndim - log_prob.ndim)  # a plain Normal has per-dim KLs
+        elif isinstance(dist, D.TransformedDistribution):
+            # Score both policies on the pre-tanh sample: the Jacobians cancel and no atanh is needed.
+            preimage = dist.base_dist.rsample()
+            action = dist.transforms[0](preimage)
+            base_log_prob = dist.base_dist.log_prob(preimage)
+            log_prob = base_log_prob - _sum_rightmost(
+                dist.transforms[0].log_abs_det_jacobian(preimage, action), len(dist.event_shape)
+            )
+            kl = base_log_prob - prior.base_dist.log_prob(preimage)
+        else:
+            action, log_prob = compute_rsample_log_prob(dist)
+            kl = log_prob - prior.log_prob(action)
+        return action, log_prob, kl
+
+    # ---------------------------------------------------------------- the loss terms
+    def actor_loss(self, tensordict: TensorDictBase) -> tuple[Tensor, dict[str, Tensor]]:
+        """``α log π(a|s) − min_i Q_i(s, a) + β KL(π‖π₀)`` at ``a ~ π(·|s)``, critics detached."""
+        action, log_prob, kl = self._sample_with_kl(tensordict)
+        td_q = tensordict.select(*self.qvalue_network.in_keys, strict=False)
+        td_q.set(self.tensor_keys.action, action)
+        td_q = self._vmap_qnetworkN0(td_q, self._cached_detached_qvalue_params)
+        min_q = td_q.get(self.tensor_keys.state_action_value).min(0)[0].squeeze(-1)
+        loss = self._alpha * log_prob - min_q + self._beta * kl
+        loss = self._reduce_loss(
+            loss, tensordict=tensordict, weights=self._maybe_get_priority_weight(tensordict)
+        )
+        return loss, {"log_prob": log_prob.detach(), "kl": kl.detach()}
+
+    def _compute_target_v2(self, tensordict: TensorDictBase) -> Tensor:
+        """The soft, KL-regularised TD target ``y``, built by the loss's value estimator."""
+        tensordict = tensordict.clone(False)
+        with torch.no_grad():
+            next_td = tensordict.get("next").copy()
+            next_action, next_log_prob, next_kl = self._sample_with_kl(next_td)
+            next_td.set(self.tensor_keys.action, next_action)
+            next_q = self._vmap_qnetworkN0(next_td, self.target_qvalue_network_params).get(
+                self.tensor_keys.state_action_value
+            )
+            # log-prob and KL are per state; the critics' output keeps a trailing value dim.
+            trailing = (1,) * (next_q.ndim - 1 - next_log_prob.ndim)
+            soft_q = next_q - self._alpha * next_log_prob.reshape(next_log_prob.shape + trailing)
+            next_value = soft_q.min(0)[0] - self._beta * next_kl.reshape(next_kl.shape + trailing)
+            tensordict.set(("next", self.value_estimator.tensor_keys.value), next_value)
+            return self.value_estimator.value_estimate(tensordict).squeeze(-1)
+
+    def qvalue_loss(self, tensordict: TensorDictBase) -> tuple[Tensor, dict[str, Tensor]]:
+        """Regression of every critic on the KL-regularised target; metadata holds ``td_error``."""
+        return self.qvalue_v2_loss(tensordict)
+
+    def beta_loss(
+        self, kl: Tensor, tensordict: TensorDictBase | None = None
+    ) -> tuple[Tensor, dict[str, Tensor]]:
+        """Dual ascent on ``log β``: ``−log β · (KL − target_kl)``, KL detached (needs ``target_kl``)."""
+        if not self.adaptive_beta:
+            raise RuntimeError("beta_loss needs an adaptive beta: build CSACLoss with target_kl=...")
+        loss = -self.log_beta * (kl.detach() - self.target_kl)
+        weights = None if tensordict is None else self._maybe_get_priority_weight(tensordict)
+        return self._reduce_loss(loss, tensordict=tensordict, weights=weights), {}
+
+    @dispatch
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if not is_compiling():
+            _check_keys(tensordict, self.in_keys)
+        self._advance_prior()
+        loss_qvalue, value_metadata = self.qvalue_loss(tensordict)
+        loss_actor, actor_metadata = self.actor_loss(tensordict)
+        log_prob, kl = actor_metadata["log_prob"], actor_metadata["kl"]
+        loss_alpha = self._reduce_loss(
+            self._alpha_loss(log_prob),
+            tensordict=tensordict,
+            weights=self._maybe_get_priority_weight(tensordict),
+        )
+        tensordict.set(self.tensor_keys.priority, value_metadata["td_error"])
+        out = {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha}
+        if self.adaptive_beta:
+            out["loss_beta"], _ = self.beta_loss(kl, tensordict)
+        metrics = {"alpha": self._alpha, "entropy": -log_prob.mean(), "kl": kl.mean(), "beta": self._beta}
+        if self.reduction == "none":
+            td_out = TensorDict(out, batch_size=tensordict.batch_size)
+            if self.scalar_output_mode == "non_tensor":
+                for name, value in metrics.items():
+                    td_out.set_non_tensor(name, value)
+        else:
+            td_out = TensorDict({**out, **metrics}, batch_size=[])
+        self._clear_weakrefs(
+            tensordict,
+            td_out,
+            "actor_network_params",
+            "qvalue_network_params",
+            "target_actor_network_params",
+            "target_qvalue_network_params",
+            "prior_actor_network_params",
+        )
+        return td_out
+
+
+def _pre_squash(dist: D.Distribution) -> D.Distribution:
+    # tanh and the affine map to the action bounds are one bijection shared by π and π₀.
+    return dist.base_dist if isinstance(dist, D.TransformedDistribution) else dist
+
+
+def _sum_rightmost(value: Tensor, dims: int) -> Tensor:
+    # Not value.sum(()) for dims == 0: an empty dim tuple reduces over every dimension.
+    return value.sum(tuple(range(-dims, 0))) if dims > 0 else value
+
+
+def _check_arguments(
+    *, beta, target_kl, prior_update, prior_tau, prior_period, kl_estimator, loss_function,
+    skip_done_states,
+) -> None:
+    if not beta >= 0:
+        raise ValueError(f"beta must be >= 0, got {beta}.")
+    if target_kl is not None and not (target_kl > 0 and beta > 0):
+        raise ValueError(
+            f"target_kl must be > 0 and beta > 0 when beta adapts, got target_kl={target_kl}, beta={beta}."
+        )
+    if prior_update not in PRIOR_UPDATES:
+        raise ValueError(f"prior_update must be one of {PRIOR_UPDATES}, got {prior_update!r}.")
+    if not 0 < prior_tau <= 1:
+        raise ValueError(f"prior_tau must be in (0, 1], got {prior_tau}.")
+    if not (isinstance(prior_period, int) and prior_period >= 1):
+        raise ValueError(f"prior_period must be an integer >= 1, got {prior_period!r}.")
+    if kl_estimator not in KL_ESTIMATORS:
+        raise ValueError(f"kl_estimator must be one of {KL_ESTIMATORS}, got {kl_estimator!r}.")
+    if loss_function not in LOSS_FUNCTIONS:
+        raise ValueError(f"loss_function must be one of {LOSS_FUNCTIONS}, got {loss_function!r}.")
+    if skip_done_states:
+        raise ValueError("skip_done_states=True is not supported by CSACLoss; allowed: False.")
+
+
+def _check_policy(actor_network, action_spec, kl_estimator) -> None:
+    spec = action_spec if action_spec is not None else getattr(actor_network, "spec", None)
+    if isinstance(spec, Composite):
+        keys = getattr(actor_network, "dist_sample_keys", None) or ["action"]
+        spec = spec.get(keys[0], None) if len(keys) == 1 else None
+    if spec is not None and spec.domain != "continuous":
+        raise ValueError(
+            f"CSACLoss needs a continuous action spec, got {type(spec).__name__} "
+            f"(domain {spec.domain!r}); allowed: Bounded or Unbounded."
+        )
+    dist_classes = [m.distribution_class for m in actor_network.modules() if hasattr(m, "distribution_class")]
+    if kl_estimator == "exact" and dist_classes and not issubclass(dist_classes[-1], _CLOSED_FORM_KL):
+        raise ValueError(
+            f"kl_estimator='exact' needs a closed-form KL, which {dist_classes[-1].__name__} has not; "
+            f"allowed policies: {[c.__name__ for c in _CLOSED_FORM_KL]}, or kl_estimator='sample'."
+        )
+
+
+def _check_keys(tensordict: TensorDictBase, in_keys: list[NestedKey]) -> None:
+    present = set(tensordict.keys(include_nested=True, leaves_only=True))
+    missing = [unravel_key(key) for key in in_keys if unravel_key(key) not in present]
+    if missing:
+        raise KeyError(
+            f"CSACLoss input is missing {missing[0]}; it needs {', '.join(sorted(map(str, in_keys)))}."
+        )
