@@ -1,0 +1,2 @@
+every_frames: 0
+episodes: 0

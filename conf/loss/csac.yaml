@@ -1,0 +1,20 @@
+# Conservative SAC (torchrl_csac.CSACLoss): SAC plus beta * KL(pi || prior policy).
+name: csac
+gamma: 0.99
+value_estimator: td0          # td0 | td1 | td_lambda
+lmbda: 0.95                   # td_lambda only
+num_qvalue_nets: 2
+loss_function: l2             # l1 | l2 | smooth_l1
+target_update_eps: 0.995      # SoftUpdate: target <- eps * target + (1 - eps) * online
+alpha_init: 1.0
+min_alpha: null
+max_alpha: null
+fixed_alpha: false
+target_entropy: auto          # auto (-dim(A)) or a number
+beta: 0.01                    # KL weight (the paper's tau)
+target_kl: null               # null: fixed beta; a number: beta adapts toward this KL
+prior_update: soft            # soft | hard | step | manual
+prior_tau: 0.005              # soft: prior <- (1 - tau) * prior + tau * policy after each update
+prior_period: 1000            # hard: prior <- policy every prior_period updates
+kl_estimator: exact           # exact | sample
+extra_kwargs: {}              # any other CSACLoss / SACLoss keyword argument

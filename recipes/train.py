@@ -1,0 +1,306 @@
+"""Train CSAC (or the SAC / TD3 baselines) with TorchRL: ``python recipes/train.py``.
+
+Defaults: CSAC on HalfCheetah-v4, 2x256 MLPs, Adam 3e-4, batch 256, gamma 0.99, 1e6 replay,
+one update per env step after 5000 random frames. Everything is a Hydra override, e.g.
+
+    python recipes/train.py loss=sac env=hopper seed=1
+    python recipes/train.py env=pendulum total_frames=20000 collector.init_random_frames=1000
+    python recipes/train.py resume=outputs/.../checkpoints
+    python recipes/train.py -m loss.beta=0,0.01,0.1 seed=0,1,2
+
+The loop (explicit rather than TorchRL's SACTrainer; see recipes/README.md for why):
+
+    for batch in collector:                       # env steps with the exploration policy
+        replay_buffer.extend(batch)
+        repeat utd_ratio * len(batch) times:      # after the random warm-up
+            loss = loss_module(replay_buffer.sample())
+            sum(loss_*).backward(); optimizer.step(); target_critics.soft_update()
+        push weights to the collector; evaluate, log, checkpoint every N frames
+"""
+from __future__ import annotations
+
+import math
+import random
+import sys
+import time
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+import tqdm
+from hydra.core.hydra_config import HydraConfig
+from hydra.utils import to_absolute_path
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDict
+from torchrl.checkpoint import StopOnSignal, resume_config
+
+from torchrl_csac.checkpoint import make_checkpointer, read_run_state, resolve_checkpoint_path
+from torchrl_csac.collectors import make_collector, sync_weights
+from torchrl_csac.config import ConfigError, validate
+from torchrl_csac.envs import evaluate, make_env
+from torchrl_csac.loggers import PhaseTimer, make_logger
+from torchrl_csac.losses import loss_terms, make_loss, make_optimizer, q_means
+from torchrl_csac.models import make_actor_critic
+from torchrl_csac.replay import make_replay_buffer
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+
+
+class NonFiniteLoss(RuntimeError):
+    """A loss term became NaN or inf: the run stops without saving."""
+
+
+def make_update(loss_module, optimizer, target_updater, *, clip_grad_norm=None, update_actor=True):
+    """One gradient step on the sum of the ``loss_*`` terms (without ``loss_actor`` for the TD3
+    critic-only steps), then the soft update of the target critics."""
+    params = [p for group in optimizer.param_groups for p in group["params"]]
+
+    def update(batch):
+        out = loss_module(batch)
+        terms = [out[k] for k in loss_terms(out) if update_actor or k != "loss_actor"]
+        optimizer.zero_grad(set_to_none=True)
+        torch.stack(terms).sum().backward()
+        if clip_grad_norm:
+            torch.nn.utils.clip_grad_norm_(params, clip_grad_norm)
+        optimizer.step()
+        if update_actor:
+            target_updater.step()
+        return out.detach()
+
+    return update
+
+
+def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path=None) -> dict:
+    """Run the recipe on a validated config (``torchrl_csac.config.validate``); return a summary."""
+    if cfg["threads"]:
+        torch.set_num_threads(cfg["threads"])
+    device = cfg["device"]
+    if device == "auto":
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    seed = cfg["seed"]
+    random.seed(seed), np.random.seed(seed), torch.manual_seed(seed)
+    loss_cfg, col_cfg = cfg["loss"], cfg["collector"]
+
+    # Counters and the run folder; a resumed run keeps the folder its logs are in.
+    run_state = {"frames": 0, "updates": 0, "run_dir": str(run_dir), "eval_frame": 0, "last_eval_return": None}
+    if resume_path is not None:
+        run_state["run_dir"] = read_run_state(resume_path)["run_dir"]
+
+    # Networks, loss, optimiser, buffer.
+    eval_env = make_env(cfg["env"], device="cpu", seed=seed + 1_000_003)
+    actor, qvalue, exploration_policy = make_actor_critic(
+        cfg["network"],
+        eval_env,
+        stochastic=loss_cfg["name"] != "td3",
+        exploration_noise=loss_cfg.get("exploration_noise", 0.1),
+        device=device,
+    )
+    loss_module, target_updater = make_loss(loss_cfg, actor, qvalue, eval_env.action_spec_unbatched)
+    optimizer = make_optimizer(cfg["optim"], loss_module)
+    replay_buffer = make_replay_buffer(cfg["replay_buffer"], run_dir=run_state["run_dir"], device=device)
+
+    checkpointer = make_checkpointer(
+        cfg["checkpoint"],
+        directory=Path(run_dir) / "checkpoints",
+        loss=loss_module,
+        optimizer=optimizer,
+        target_updater=target_updater,
+        run_state=run_state,
+        config=saved_cfg if saved_cfg is not None else cfg,
+        replay_buffer=replay_buffer if cfg["checkpoint"]["include_replay_buffer"] else None,
+        resume_path=resume_path,
+    )
+    checkpointer.restore(map_location=device)
+    frames = run_state["frames"]
+    logger = make_logger(cfg["logger"], run_dir=run_state["run_dir"])
+
+    warmup = col_cfg["init_random_frames"]
+    collector = make_collector(
+        col_cfg,
+        cfg["env"],
+        exploration_policy,
+        total_frames=max(cfg["total_frames"] - frames, 1),
+        init_random_frames=max(warmup - frames, 0),
+        seed=seed + frames,
+        device=device,
+    )
+
+    clip = cfg["optim"]["clip_grad_norm"]
+    update = make_update(loss_module, optimizer, target_updater, clip_grad_norm=clip)
+    # TD3 updates its actor and targets every `policy_delay` critic updates.
+    policy_delay = loss_cfg.get("policy_delay", 1)
+    critic_update = make_update(loss_module, optimizer, target_updater, clip_grad_norm=clip, update_actor=False)
+    if cfg["compile"]["enabled"]:
+        update = torch.compile(update, mode=cfg["compile"]["mode"])
+        critic_update = torch.compile(critic_update, mode=cfg["compile"]["mode"])
+
+    timer = PhaseTimer()
+    pbar = tqdm.tqdm(
+        total=cfg["total_frames"], initial=frames, unit="frames", disable=not cfg["progress_bar"],
+        dynamic_ncols=True, file=sys.stderr,
+    )
+    logged_frame, log_time = frames, time.perf_counter()
+    episodes, losses = [], []
+    update_credit = 0.0
+    nan_at = cfg["debug"]["nan_at_frame"]
+    train_start = None  # (time, frames) at the first update, for the summary's training speed
+    stop_reason = "done"
+
+    stop = StopOnSignal()
+    try:
+        with stop:
+            batches = iter(collector)
+            while frames < cfg["total_frames"]:
+                with timer("collect"):
+                    batch = next(batches, None)
+                if batch is None:
+                    break
+                batch = batch.reshape(-1)
+                replay_buffer.extend(batch)
+                frames += batch.numel()
+                run_state["frames"] = frames
+                done = batch["next", "done"].squeeze(-1)
+                if done.any():
+                    episodes.append(
+                        (batch["next", "episode_reward"][done].squeeze(-1), batch["next", "step_count"][done].squeeze(-1))
+                    )
+
+                # Learning: utd_ratio updates per collected frame, once past the warm-up.
+                if frames >= warmup:
+                    if train_start is None:
+                        train_start = (time.perf_counter(), frames)
+                    update_credit += col_cfg["utd_ratio"] * batch.numel()
+                    n_updates, update_credit = int(update_credit), update_credit - int(update_credit)
+                    batch_losses = None
+                    for _ in range(n_updates):
+                        with timer("sample"):
+                            sample = replay_buffer.sample().to(device)
+                            if nan_at is not None and frames >= nan_at:
+                                sample["next", "reward"].fill_(float("nan"))
+                        with timer("update"):
+                            step = update if (run_state["updates"] + 1) % policy_delay == 0 else critic_update
+                            out = step(sample)
+                        run_state["updates"] += 1
+                        if cfg["replay_buffer"]["prioritized"]:
+                            replay_buffer.update_tensordict_priority(sample)
+                        batch_losses = out if batch_losses is None else batch_losses + out
+                    if batch_losses is not None:
+                        mean = batch_losses / n_updates
+                        bad = [k for k in loss_terms(mean) if not torch.isfinite(mean[k]).all()]
+                        if bad:
+                            raise NonFiniteLoss(
+                                f"{bad[0]}={mean[bad[0]].item()} at frame {frames} (update {run_state['updates']})"
+                            )
+                        losses.append(mean)
+                    with timer("sync"):
+                        sync_weights(collector)
+
+                # Evaluation: complete deterministic episodes on the separate env.
+                eval_every = cfg["eval"]["every_frames"]
+                eval_metrics = {}
+                if eval_every and frames - run_state["eval_frame"] >= eval_every:
+                    with timer("eval"):
+                        eval_metrics = evaluate(
+                            eval_env, actor, episodes=cfg["eval"]["episodes"],
+                            max_steps=cfg["env"]["max_episode_steps"],
+                        )
+                    run_state["eval_frame"] = frames
+                    run_state["last_eval_return"] = eval_metrics["return"]
+
+                # Logging.
+                if logger is not None and (eval_metrics or frames - logged_frame >= cfg["logger"]["every_frames"]):
+                    now = time.perf_counter()
+                    metrics = {"perf/fps": (frames - logged_frame) / max(now - log_time, 1e-9)}
+                    metrics.update({f"time/{k}": v for k, v in timer.pop().items()})
+                    if episodes:
+                        rets = torch.cat([r for r, _ in episodes]).float()
+                        lens = torch.cat([n for _, n in episodes]).float()
+                        metrics.update({"train/episode_return": rets.mean().item(), "train/episode_length": lens.mean().item()})
+                        episodes.clear()
+                    if losses:
+                        mean = torch.stack(losses).mean(0)
+                        for key, value in mean.items():
+                            prefix = "loss/" if key.startswith("loss_") else "train/"
+                            metrics[prefix + key] = value.float().mean().item()
+                        for i, q in enumerate(q_means(loss_module, sample)):
+                            metrics[f"train/q{i}_mean"] = q
+                        losses.clear()
+                    metrics.update({f"eval/{k}": v for k, v in eval_metrics.items()})
+                    metrics["train/updates"] = run_state["updates"]
+                    logger.log_metrics(metrics, step=frames)
+                    logged_frame, log_time = frames, now
+
+                pbar.update(batch.numel())
+                if run_state["last_eval_return"] is not None:
+                    pbar.set_postfix(eval_return=f"{run_state['last_eval_return']:.1f}", refresh=False)
+
+                with timer("checkpoint"):
+                    if _params_finite(loss_module):
+                        checkpointer.save(frames)
+                if stop.requested:
+                    stop_reason = stop.signal_name
+                    break
+        # Final evaluation (when the last one is stale) and checkpoint.
+        if cfg["eval"]["every_frames"] and stop_reason == "done" and run_state["eval_frame"] < frames:
+            final = evaluate(eval_env, actor, episodes=cfg["eval"]["episodes"], max_steps=cfg["env"]["max_episode_steps"])
+            run_state["eval_frame"], run_state["last_eval_return"] = frames, final["return"]
+            if logger is not None:
+                logger.log_metrics({f"eval/{k}": v for k, v in final.items()}, step=frames)
+        ckpt = checkpointer.save(frames, force=True) if _params_finite(loss_module) else None
+    except NonFiniteLoss as err:
+        latest = checkpointer.rotation.latest() if checkpointer.rotation is not None else None
+        raise NonFiniteLoss(
+            f"non-finite loss {err}; stopped without saving; last good checkpoint: {latest or 'none'}"
+        ) from None
+    finally:
+        pbar.close()
+        collector.shutdown()
+        for env in (eval_env,):
+            if not env.is_closed:
+                env.close()
+        if logger is not None:
+            logger.close()
+
+    elapsed = time.perf_counter() - train_start[0] if train_start else float("nan")
+    return {
+        "frames": frames,
+        "updates": run_state["updates"],
+        "stopped_by": stop_reason,
+        "last_eval_return": run_state["last_eval_return"],
+        "train_fps": (frames - train_start[1]) / elapsed if train_start and elapsed > 0 else float("nan"),
+        "checkpoint": str(ckpt or (checkpointer.rotation.latest() if checkpointer.rotation else "")),
+        "run_dir": run_state["run_dir"],
+    }
+
+
+def _params_finite(module: torch.nn.Module) -> bool:
+    return bool(torch.stack([p.detach().isfinite().all() for p in module.parameters()]).all())
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
+def main(cfg: DictConfig) -> None:
+    resume_path = None
+    try:
+        if cfg.resume:
+            resume_path = resolve_checkpoint_path(to_absolute_path(cfg.resume))
+            cfg = resume_config(cfg, resume_path)
+        plain = validate(cfg)
+    except (ConfigError, FileNotFoundError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    run_dir = HydraConfig.get().runtime.output_dir
+    try:
+        summary = train(plain, run_dir=run_dir, saved_cfg=OmegaConf.to_container(cfg, resolve=False), resume_path=resume_path)
+    except NonFiniteLoss as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(1)
+    print(
+        f"finished: {summary['frames']} frames, {summary['updates']} updates, "
+        f"eval return {summary['last_eval_return']}, stopped by {summary['stopped_by']}, "
+        f"checkpoint {summary['checkpoint']}"
+    )
+
+
+if __name__ == "__main__":
+    main()

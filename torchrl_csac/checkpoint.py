@@ -1,0 +1,68 @@
+"""Run checkpoints through ``torchrl.checkpoint``.
+
+One :class:`~torchrl.checkpoint.Checkpoint` holds everything a resumed run needs:
+
+========================  =====================================================================
+``loss``                  networks, target critics, CSAC prior policy, log α, log β, counters
+``optimizer``             Adam state of every parameter group
+``target_updater``        the ``SoftUpdate`` state
+``run_state``             frame / update counters and the run folder the logs go to
+``rng``                   Python, NumPy and Torch RNG states (``GlobalRNGState``)
+``config``                the unresolved config, for ``resume_config``
+``replay_buffer``         only with ``checkpoint.include_replay_buffer=true``
+========================  =====================================================================
+
+Saves are atomic (staged folder, then renamed) and rotated (``checkpoint.keep_last``).
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer, resolve_checkpoint_path
+
+__all__ = ["make_checkpointer", "resolve_checkpoint_path", "read_run_state"]
+
+
+def make_checkpointer(
+    ckpt_cfg: Mapping[str, Any],
+    *,
+    directory: str | Path,
+    loss,
+    optimizer,
+    target_updater,
+    run_state: dict,
+    config: Mapping[str, Any],
+    replay_buffer=None,
+    resume_path: str | Path | None = None,
+) -> RunCheckpointer:
+    """Bind the run's components to a :class:`RunCheckpointer`.
+
+    Saving every ``checkpoint.every_frames`` frames (``0``: only at the end). When resuming,
+    new checkpoints are written next to the resumed one.
+    """
+    checkpoint = Checkpoint(
+        loss=loss,
+        optimizer=optimizer,
+        target_updater=target_updater,
+        run_state=run_state,
+        rng=GlobalRNGState(),
+        config=dict(config),
+    )
+    if replay_buffer is not None:
+        checkpoint.register("replay_buffer", replay_buffer)
+    every = int(ckpt_cfg["every_frames"])
+    return RunCheckpointer(
+        checkpoint,
+        directory=str(directory),
+        interval=every if every > 0 else 2**62,
+        keep_last=int(ckpt_cfg["keep_last"]),
+        exclude=() if ckpt_cfg["include_replay_buffer"] else ("replay_buffer",),
+        resume_path=resume_path,
+    )
+
+
+def read_run_state(path: str | Path) -> dict[str, Any]:
+    """The ``run_state`` component (frame counters, run folder) of a checkpoint."""
+    return dict(Checkpoint.read_component(resolve_checkpoint_path(path), "run_state"))

@@ -1,0 +1,70 @@
+"""Collector builders: ``single`` (``Collector``), ``multi_sync`` and ``multi_async``.
+
+``collector.type=single`` steps the env in the training process. The two multi-process kinds run
+``num_workers`` worker processes with ``envs_per_worker`` serial envs each. After every round of
+updates the recipe calls :func:`sync_weights`, which pushes the trained policy weights to
+wherever the collector runs its copy of the policy (a no-op copy for ``single``).
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from torch import nn
+from torchrl.collectors import BaseCollector, Collector, MultiAsyncCollector, MultiSyncCollector
+
+from torchrl_csac.envs import env_factory, make_env
+
+__all__ = ["COLLECTORS", "make_collector", "sync_weights"]
+
+COLLECTORS = ("single", "multi_sync", "multi_async")
+
+
+def make_collector(
+    collector_cfg: Mapping[str, Any],
+    env_cfg: Mapping[str, Any],
+    policy: nn.Module,
+    *,
+    total_frames: int,
+    init_random_frames: int,
+    seed: int | None,
+    device: str = "cpu",
+) -> BaseCollector:
+    """Build the configured collector.
+
+    Args:
+        collector_cfg: the ``collector`` group (``type``, ``frames_per_batch``, ``num_workers``,
+            ``envs_per_worker``).
+        env_cfg: the ``env`` group, as a plain mapping (it is pickled to the workers).
+        policy: the exploration policy; the collector keeps its weights in sync through
+            :func:`sync_weights`.
+        total_frames: frames this collector yields (the remaining budget when resuming).
+        init_random_frames: frames of uniformly random actions before the policy acts.
+        seed: seed of the collector envs (each worker offsets it).
+        device: device the policy runs on.
+    """
+    kind = collector_cfg["type"]
+    envs_per_worker = int(collector_cfg["envs_per_worker"])
+    common = dict(
+        frames_per_batch=int(collector_cfg["frames_per_batch"]),
+        total_frames=int(total_frames),
+        init_random_frames=int(init_random_frames),
+        device=device,
+        storing_device="cpu",
+    )
+    if kind == "single":
+        env = make_env(env_cfg, num_envs=envs_per_worker, device="cpu")
+        collector = Collector(env, policy, **common)
+    else:
+        factories = [env_factory(env_cfg, num_envs=envs_per_worker)] * int(collector_cfg["num_workers"])
+        cls = MultiSyncCollector if kind == "multi_sync" else MultiAsyncCollector
+        extra = {"cat_results": "stack"} if kind == "multi_sync" else {}
+        collector = cls(factories, policy, **common, **extra)
+    if seed is not None:
+        collector.set_seed(int(seed))
+    return collector
+
+
+def sync_weights(collector: BaseCollector) -> None:
+    """Push the trained policy weights to the collector's policy copies (workers included)."""
+    collector.update_policy_weights_()

@@ -1,0 +1,305 @@
+"""Config validation for ``recipes/train.py``.
+
+:func:`validate` checks every value of the recipe config before any env or network is built and
+raises :class:`ConfigError` with one line naming the key and what is allowed.
+
+The ``csac`` entry of TorchRL's own ConfigStore lives in :mod:`torchrl_csac.trainer_configs`
+(kept apart: the recipe's ``conf/loss/*.yaml`` must not be matched against TorchRL's schemas).
+"""
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["ConfigError", "validate"]
+
+
+class ConfigError(ValueError):
+    """A config value is not allowed; the message is one line naming the key."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Checks: each returns None when the value is fine, or the "allowed" text.
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def one_of(*choices) -> Callable[[Any], str | None]:
+    return lambda v: None if v in choices else "one of " + ", ".join(repr(c) for c in choices)
+
+
+def integer(lo: int | None = None, hi: int | None = None) -> Callable[[Any], str | None]:
+    def check(v):
+        ok = _is_int(v) and (lo is None or v >= lo) and (hi is None or v <= hi)
+        if ok:
+            return None
+        if hi is None:
+            return f"an integer >= {lo}"
+        return f"an integer in [{lo}, {hi}]"
+
+    return check
+
+
+def number(lo: float, hi: float | None = None, *, lo_open=False, hi_open=False) -> Callable[[Any], str | None]:
+    def check(v):
+        if _is_num(v):
+            above = v > lo if lo_open else v >= lo
+            below = True if hi is None else (v < hi if hi_open else v <= hi)
+            if above and below and v == v:
+                return None
+        left = "(" if lo_open else "["
+        right = "inf)" if hi is None else (f"{hi})" if hi_open else f"{hi}]")
+        return f"a number in {left}{lo}, {right}"
+
+    return check
+
+
+def boolean(v) -> str | None:
+    return None if isinstance(v, bool) else "true or false"
+
+
+def optional(check: Callable[[Any], str | None]) -> Callable[[Any], str | None]:
+    def wrapped(v):
+        if v is None:
+            return None
+        msg = check(v)
+        return None if msg is None else f"null or {msg}"
+
+    return wrapped
+
+
+def string(v) -> str | None:
+    return None if isinstance(v, str) and v else "a non-empty string"
+
+
+def _hidden_sizes(v) -> str | None:
+    ok = isinstance(v, Sequence) and not isinstance(v, str) and len(v) > 0 and all(_is_int(x) and x > 0 for x in v)
+    return None if ok else "a non-empty list of positive integers, e.g. [256,256]"
+
+
+def _target_entropy(v) -> str | None:
+    return None if v == "auto" or _is_num(v) else "'auto' or a number"
+
+
+def _device(v) -> str | None:
+    ok = isinstance(v, str) and re.fullmatch(r"auto|cpu|cuda(:\d+)?|mps", v)
+    return None if ok else "'auto', 'cpu', 'cuda', 'cuda:N' or 'mps'"
+
+
+def _version(v) -> str | None:
+    return None if isinstance(v, str) and re.fullmatch(r"v\d+", v) else "a gymnasium version such as 'v4' or 'v5'"
+
+
+# ---------------------------------------------------------------------------------------------
+# The schema: group -> key -> check. Keys of a group not listed here are rejected too.
+
+_COMMON_LOSS = {
+    "name": None,  # checked first, selects the schema
+    "gamma": number(0.0, 1.0, lo_open=True),
+    "value_estimator": one_of("td0", "td1", "td_lambda"),
+    "lmbda": number(0.0, 1.0),
+    "num_qvalue_nets": integer(1),
+    "loss_function": one_of("l1", "l2", "smooth_l1"),
+    "target_update_eps": number(0.0, 1.0, hi_open=True),
+    "extra_kwargs": lambda v: None if isinstance(v, Mapping) else "a mapping of extra constructor arguments",
+}
+_SAC_LOSS = {
+    **_COMMON_LOSS,
+    "alpha_init": number(0.0, lo_open=True),
+    "min_alpha": optional(number(0.0)),
+    "max_alpha": optional(number(0.0, lo_open=True)),
+    "fixed_alpha": boolean,
+    "target_entropy": _target_entropy,
+}
+LOSS_SCHEMAS = {
+    "sac": _SAC_LOSS,
+    "csac": {
+        **_SAC_LOSS,
+        "beta": number(0.0),
+        "target_kl": optional(number(0.0, lo_open=True)),
+        "prior_update": one_of("soft", "hard", "step", "manual"),
+        "prior_tau": number(0.0, 1.0, lo_open=True),
+        "prior_period": integer(1),
+        "kl_estimator": one_of("exact", "sample"),
+    },
+    "td3": {
+        **_COMMON_LOSS,
+        "policy_noise": number(0.0),
+        "noise_clip": number(0.0),
+        "exploration_noise": number(0.0),
+        "policy_delay": integer(1),
+    },
+}
+
+SCHEMA: dict[str, Any] = {
+    "seed": integer(0),
+    "device": _device,
+    "total_frames": integer(1),
+    "resume": optional(string),
+    "compile": {
+        "enabled": boolean,
+        "mode": optional(one_of("default", "reduce-overhead", "max-autotune", "max-autotune-no-cudagraphs")),
+        "cudagraphs": boolean,
+    },
+    "env": {
+        "task": string,
+        "version": _version,
+        "max_episode_steps": integer(1),
+        "kwargs": lambda v: None if isinstance(v, Mapping) else "a mapping of gymnasium.make keyword arguments",
+    },
+    "collector": {
+        "type": one_of("single", "multi_sync", "multi_async"),
+        "frames_per_batch": integer(1),
+        "num_workers": integer(1),
+        "envs_per_worker": integer(1),
+        "init_random_frames": integer(0),
+        "utd_ratio": number(0.0, lo_open=True),
+    },
+    "replay_buffer": {
+        "storage": one_of("lazy_tensor", "lazy_memmap"),
+        "size": integer(1),
+        "batch_size": integer(1),
+        "prefetch": integer(0),
+        "prioritized": boolean,
+        "alpha": number(0.0),
+        "beta": number(0.0),
+    },
+    "optim": {
+        "lr_actor": number(0.0, lo_open=True),
+        "lr_critic": number(0.0, lo_open=True),
+        "lr_alpha": number(0.0, lo_open=True),
+        "lr_beta": number(0.0, lo_open=True),
+        "eps": number(0.0, lo_open=True),
+        "weight_decay": number(0.0),
+        "clip_grad_norm": optional(number(0.0, lo_open=True)),
+    },
+    "network": {
+        "hidden_sizes": _hidden_sizes,
+        "activation": one_of("relu", "tanh", "elu", "leaky_relu"),
+        "default_policy_scale": number(0.0, lo_open=True),
+        "scale_lb": number(0.0, lo_open=True),
+    },
+    "logger": {
+        "backend": one_of("tensorboard", "csv", "none"),
+        "subdir": string,
+        "exp_name": string,
+        "every_frames": integer(1),
+    },
+    "eval": {
+        "every_frames": integer(0),
+        "episodes": integer(0),
+    },
+    "checkpoint": {
+        "every_frames": integer(0),
+        "keep_last": integer(1),
+        "include_replay_buffer": boolean,
+    },
+    "progress_bar": boolean,
+    "threads": integer(0),
+    "debug": {
+        "nan_at_frame": optional(integer(0)),
+    },
+}
+
+
+def _fail(key: str, value: Any, allowed: str) -> None:
+    raise ConfigError(f"{key}={value!r} is not allowed: expected {allowed}")
+
+
+def _check_group(prefix: str, values: Mapping[str, Any], schema: Mapping[str, Any]) -> None:
+    for key in values:
+        if key not in schema:
+            raise ConfigError(
+                f"{prefix}{key} is not a known key: expected one of {', '.join(sorted(schema))}"
+            )
+    for key, check in schema.items():
+        if check is None:
+            continue
+        full = f"{prefix}{key}"
+        if key not in values:
+            raise ConfigError(f"{full} is missing")
+        value = values[key]
+        if isinstance(check, Mapping):
+            if not isinstance(value, Mapping):
+                _fail(full, value, "a config group")
+            _check_group(full + ".", value, check)
+            continue
+        msg = check(value)
+        if msg is not None:
+            _fail(full, value, msg)
+
+
+def validate(cfg: Any) -> dict[str, Any]:
+    """Check a recipe config; return it as a plain resolved ``dict``.
+
+    Raises:
+        ConfigError: on the first bad value, with a one-line message naming the key.
+    """
+    from omegaconf import DictConfig, OmegaConf
+
+    if isinstance(cfg, DictConfig):
+        try:
+            cfg = OmegaConf.to_container(cfg, resolve=True)
+        except Exception as err:  # an interpolation that does not resolve
+            raise ConfigError(f"config does not resolve: {str(err).splitlines()[0]}") from None
+    cfg = dict(cfg)
+    cfg.pop("hydra", None)
+    loss = cfg.get("loss")
+    if not isinstance(loss, Mapping):
+        raise ConfigError("loss is missing: choose loss=csac, loss=sac or loss=td3")
+    name = loss.get("name")
+    if name not in LOSS_SCHEMAS:
+        _fail("loss.name", name, one_of(*LOSS_SCHEMAS)(None))
+    schema = dict(SCHEMA, loss=LOSS_SCHEMAS[name])
+    _check_group("", cfg, schema)
+
+    # Cross-field checks.
+    rb, col, loss_cfg = cfg["replay_buffer"], cfg["collector"], cfg["loss"]
+    if rb["batch_size"] > rb["size"]:
+        _fail("replay_buffer.batch_size", rb["batch_size"], f"at most replay_buffer.size={rb['size']}")
+    if rb["prioritized"]:
+        from torchrl_csac.replay import prioritized_available
+
+        if not prioritized_available():
+            raise ConfigError(
+                "replay_buffer.prioritized=true needs TorchRL's C++ extension, which does not load "
+                "with this torch build (SumSegmentTreeFp32 is not available): use replay_buffer.prioritized=false"
+            )
+    workers = 1 if col["type"] == "single" else col["num_workers"]
+    envs = workers * col["envs_per_worker"]
+    if col["frames_per_batch"] % envs:
+        _fail(
+            "collector.frames_per_batch",
+            col["frames_per_batch"],
+            f"a multiple of num_workers*envs_per_worker={envs}",
+        )
+    if col["type"] == "single" and col["num_workers"] != 1:
+        _fail("collector.num_workers", col["num_workers"], "1 with collector=single (use collector=multi_sync or multi_async)")
+    if loss_cfg.get("min_alpha") is not None and loss_cfg.get("max_alpha") is not None:
+        if loss_cfg["min_alpha"] > loss_cfg["max_alpha"]:
+            _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
+    if cfg["compile"]["cudagraphs"] and not str(cfg["device"]).startswith("cuda"):
+        _fail("compile.cudagraphs", True, "false unless device=cuda")
+    if cfg["device"].startswith("cuda"):
+        import torch
+
+        if not torch.cuda.is_available():
+            _fail("device", cfg["device"], "'cpu' or 'auto' (CUDA is not available on this machine)")
+    if cfg["eval"]["every_frames"] and not cfg["eval"]["episodes"]:
+        _fail("eval.episodes", 0, "an integer >= 1 when eval.every_frames > 0 (set eval.every_frames=0 to disable)")
+    env_name = f"{cfg['env']['task']}-{cfg['env']['version']}"
+    import gymnasium
+
+    if env_name not in gymnasium.registry:
+        close = [k for k in gymnasium.registry if k.split("-")[0] == cfg["env"]["task"]]
+        hint = f"one of {', '.join(sorted(close))}" if close else "a registered gymnasium id (task-version)"
+        raise ConfigError(f"env.task/env.version={env_name!r} is not a gymnasium environment: expected {hint}")
+    return cfg

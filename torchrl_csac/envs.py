@@ -1,0 +1,110 @@
+"""Environment builders for the recipes.
+
+Every environment is a TorchRL ``GymEnv`` (gymnasium backend) followed by the same transforms:
+``InitTracker`` (marks the first step of each episode), ``StepCounter`` (episode length, and a
+*truncation* at ``max_episode_steps``), ``DoubleToFloat`` (MuJoCo observations are float64) and
+``RewardSum`` (the episode return, read when an episode ends).
+
+Time limits are truncations: gymnasium's ``TimeLimit`` and ``StepCounter`` both set
+``truncated`` and leave ``terminated`` false, and the losses bootstrap on ``terminated`` only.
+
+The builders take plain ``dict`` configs (``OmegaConf.to_container(cfg.env)``) so that they can be
+pickled into collector worker processes.
+"""
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from torchrl.envs import (
+    Compose,
+    DoubleToFloat,
+    EnvBase,
+    InitTracker,
+    RewardSum,
+    SerialEnv,
+    StepCounter,
+    TransformedEnv,
+)
+from torchrl.envs.libs.gym import GymEnv, set_gym_backend
+
+__all__ = ["env_id", "make_env", "env_factory", "evaluate", "MUJOCO_TASKS"]
+
+#: The seeds' MuJoCo tasks (``env=halfcheetah|hopper|walker2d|ant``); any gymnasium id works.
+MUJOCO_TASKS = ("HalfCheetah", "Hopper", "Walker2d", "Ant")
+
+
+def env_id(env_cfg: Mapping[str, Any]) -> str:
+    """The gymnasium id of an ``env`` config: ``task-version`` (e.g. ``HalfCheetah-v4``)."""
+    return f"{env_cfg['task']}-{env_cfg['version']}"
+
+
+def _base_env(env_cfg: Mapping[str, Any], device: str) -> EnvBase:
+    with set_gym_backend("gymnasium"):
+        return GymEnv(env_id(env_cfg), device=device, **dict(env_cfg.get("kwargs") or {}))
+
+
+def make_env(
+    env_cfg: Mapping[str, Any],
+    *,
+    num_envs: int = 1,
+    device: str = "cpu",
+    seed: int | None = None,
+) -> EnvBase:
+    """Build one (``num_envs == 1``) or several serial copies of the configured env, transformed.
+
+    Args:
+        env_cfg: the ``env`` config group as a mapping (``task``, ``version``,
+            ``max_episode_steps``, optional ``kwargs`` for ``gymnasium.make``).
+        num_envs: number of copies stepped in one batch (``SerialEnv``; on a few CPU cores
+            processes do not pay, see ``shared/design/environment.md``).
+        device: device of the env outputs.
+        seed: optional seed applied to the env before it is returned.
+    """
+    if num_envs == 1:
+        base = _base_env(env_cfg, device)
+    else:
+        base = SerialEnv(num_envs, functools.partial(_base_env, dict(env_cfg), device))
+    env = TransformedEnv(
+        base,
+        Compose(
+            InitTracker(),
+            StepCounter(max_steps=int(env_cfg["max_episode_steps"])),
+            DoubleToFloat(),
+            RewardSum(),
+        ),
+    )
+    if seed is not None:
+        env.set_seed(int(seed))
+    return env
+
+
+def env_factory(
+    env_cfg: Mapping[str, Any], *, num_envs: int = 1, device: str = "cpu"
+) -> Callable[[], EnvBase]:
+    """A picklable zero-argument env constructor, for collector worker processes."""
+    return functools.partial(make_env, dict(env_cfg), num_envs=num_envs, device=device)
+
+
+def evaluate(env: EnvBase, policy, *, episodes: int, max_steps: int) -> dict[str, float]:
+    """Run ``episodes`` complete episodes with deterministic actions; return mean/std return, length.
+
+    Episodes are played one after the other, each to its own end (termination, or the time-limit
+    truncation), so none is cut short by another episode finishing.
+    """
+    import torch
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    returns, lengths = [], []
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(episodes):
+            rollout = env.rollout(max_steps, policy, break_when_any_done=True, auto_cast_to_device=True)
+            returns.append(rollout["next", "reward"].sum().item())
+            lengths.append(rollout.numel())
+    ret = torch.tensor(returns)
+    return {
+        "return": ret.mean().item(),
+        "return_std": ret.std().item() if episodes > 1 else 0.0,
+        "length": sum(lengths) / len(lengths),
+    }

@@ -1,0 +1,115 @@
+"""Loss builders: ``csac`` (ours), ``sac`` (TorchRL's ``SACLoss``) and ``td3`` (TorchRL's ``TD3Loss``).
+
+All three get the same networks, optimiser and value estimator, and their target critics move
+with the same ``SoftUpdate``; only the objective differs.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import torch
+from torch import nn
+from torchrl.objectives import LossModule, SACLoss, SoftUpdate, TD3Loss, ValueEstimators
+
+__all__ = [
+    "LOSSES",
+    "VALUE_ESTIMATORS",
+    "make_loss",
+    "make_optimizer",
+    "loss_terms",
+]
+
+LOSSES = ("csac", "sac", "td3")
+VALUE_ESTIMATORS = {"td0": ValueEstimators.TD0, "td1": ValueEstimators.TD1, "td_lambda": ValueEstimators.TDLambda}
+
+# Config keys of conf/loss/*.yaml that are constructor arguments, per loss.
+_SAC_KWARGS = (
+    "num_qvalue_nets",
+    "loss_function",
+    "alpha_init",
+    "min_alpha",
+    "max_alpha",
+    "fixed_alpha",
+    "target_entropy",
+)
+_CSAC_KWARGS = _SAC_KWARGS + (
+    "beta",
+    "target_kl",
+    "prior_update",
+    "prior_tau",
+    "prior_period",
+    "kl_estimator",
+)
+_TD3_KWARGS = ("num_qvalue_nets", "loss_function", "policy_noise", "noise_clip")
+
+
+def _kwargs(loss_cfg: Mapping[str, Any], keys) -> dict[str, Any]:
+    kwargs = {key: loss_cfg[key] for key in keys if key in loss_cfg}
+    kwargs.update(dict(loss_cfg.get("extra_kwargs") or {}))
+    return kwargs
+
+
+def make_loss(
+    loss_cfg: Mapping[str, Any], actor: nn.Module, qvalue: nn.Module, action_spec=None
+) -> tuple[LossModule, SoftUpdate]:
+    """Build the loss module named by ``loss_cfg["name"]`` and its target-critic updater."""
+    name = loss_cfg["name"]
+    if name == "csac":
+        from torchrl_csac.csac import CSACLoss
+
+        loss = CSACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _CSAC_KWARGS))
+    elif name == "sac":
+        loss = SACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _SAC_KWARGS))
+    elif name == "td3":
+        loss = TD3Loss(
+            actor,
+            qvalue,
+            action_spec=action_spec,
+            delay_actor=True,
+            delay_qvalue=True,
+            **_kwargs(loss_cfg, _TD3_KWARGS),
+        )
+    else:  # validated before, kept for direct callers
+        raise ValueError(f"loss.name={name!r}: allowed values are {', '.join(LOSSES)}")
+    estimator_kwargs = {"gamma": float(loss_cfg["gamma"])}
+    estimator = loss_cfg.get("value_estimator", "td0")
+    if estimator == "td_lambda":
+        estimator_kwargs["lmbda"] = float(loss_cfg["lmbda"])
+    loss.make_value_estimator(VALUE_ESTIMATORS[estimator], **estimator_kwargs)
+    return loss, SoftUpdate(loss, eps=float(loss_cfg["target_update_eps"]))
+
+
+def make_optimizer(optim_cfg: Mapping[str, Any], loss: LossModule) -> torch.optim.Optimizer:
+    """One Adam over all trained parameters, one parameter group per role.
+
+    Groups: actor, critic, and (when trained) ``log_alpha`` and ``log_beta``. Prior-policy and
+    target parameters take no gradient and are left out.
+    """
+    common = {"eps": float(optim_cfg["eps"]), "weight_decay": float(optim_cfg["weight_decay"])}
+    groups = [
+        {"params": list(loss.actor_network_params.values(True, True)), "lr": float(optim_cfg["lr_actor"]), "name": "actor"},
+        {"params": list(loss.qvalue_network_params.values(True, True)), "lr": float(optim_cfg["lr_critic"]), "name": "critic"},
+    ]
+    for attr, lr_key in (("log_alpha", "lr_alpha"), ("log_beta", "lr_beta")):
+        param = getattr(loss, attr, None)
+        if isinstance(param, nn.Parameter) and param.requires_grad:
+            groups.append({"params": [param], "lr": float(optim_cfg[lr_key]), "weight_decay": 0.0, "name": attr})
+    return torch.optim.Adam(groups, **common)
+
+
+def loss_terms(out) -> list[str]:
+    """The ``loss_*`` keys of a loss output: their sum is the full objective."""
+    return [key for key in out.keys() if isinstance(key, str) and key.startswith("loss_")]
+
+
+@torch.no_grad()
+def q_means(loss: LossModule, batch) -> list[float]:
+    """Mean Q of each critic on a batch's (observation, action) pairs, for logging."""
+    net = loss.qvalue_network
+    td = batch.select(*net.in_keys).clone(False)
+    means = []
+    for i in range(loss.qvalue_network_params.batch_size[0]):
+        with loss.qvalue_network_params[i].to_module(net):
+            means.append(net(td.clone(False))[net.out_keys[0]].mean().item())
+    return means

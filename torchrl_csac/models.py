@@ -1,0 +1,108 @@
+"""Actor and critic builders: the same MLPs for CSAC, SAC and TD3 so comparisons are fair.
+
+* stochastic actor (CSAC, SAC): ``MLP -> (loc, scale) -> TanhNormal`` rescaled to the action box;
+  deterministic actions (evaluation) are the tanh of the mean.
+* deterministic actor (TD3): ``MLP -> tanh`` rescaled to the action box; exploration adds
+  Gaussian noise (``AdditiveGaussianModule``), switched off under ``ExplorationType.DETERMINISTIC``.
+* critic: ``MLP([observation, action]) -> state_action_value``; the losses make the
+  ``num_qvalue_nets`` copies themselves.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import torch
+from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequential
+from tensordict.nn.distributions import NormalParamExtractor
+from torch import nn
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import (
+    MLP,
+    AdditiveGaussianModule,
+    ProbabilisticActor,
+    TanhModule,
+    ValueOperator,
+)
+from torchrl.modules.distributions import TanhNormal
+
+__all__ = ["ACTIVATIONS", "make_actor_critic"]
+
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+
+
+def _mlp(net_cfg: Mapping[str, Any], out_features: int, device) -> MLP:
+    return MLP(
+        num_cells=list(net_cfg["hidden_sizes"]),
+        out_features=out_features,
+        activation_class=ACTIVATIONS[net_cfg["activation"]],
+        device=device,
+    )
+
+
+def make_actor_critic(
+    net_cfg: Mapping[str, Any],
+    env: EnvBase,
+    *,
+    stochastic: bool = True,
+    exploration_noise: float = 0.1,
+    device: str | torch.device = "cpu",
+) -> tuple[nn.Module, nn.Module, nn.Module]:
+    """Build ``(actor, qvalue, exploration_policy)`` for ``env``.
+
+    ``exploration_policy`` is what the collector runs: the actor itself for the stochastic
+    policy, the actor followed by Gaussian noise for the deterministic (TD3) one.
+    """
+    action_spec = env.action_spec_unbatched.to(device)
+    action_dim = action_spec.shape[-1]
+    if stochastic:
+        body = nn.Sequential(
+            _mlp(net_cfg, 2 * action_dim, device),
+            NormalParamExtractor(
+                scale_mapping=f"biased_softplus_{float(net_cfg['default_policy_scale'])}",
+                scale_lb=float(net_cfg["scale_lb"]),
+            ),
+        )
+        actor = ProbabilisticActor(
+            TensorDictModule(body, in_keys=["observation"], out_keys=["loc", "scale"]),
+            in_keys=["loc", "scale"],
+            spec=action_spec,
+            distribution_class=TanhNormal,
+            distribution_kwargs={
+                "low": action_spec.space.low,
+                "high": action_spec.space.high,
+                "tanh_loc": False,
+            },
+            default_interaction_type=InteractionType.RANDOM,
+            return_log_prob=False,
+        )
+        exploration_policy = actor
+    else:
+        actor = TensorDictSequential(
+            TensorDictModule(
+                _mlp(net_cfg, action_dim, device),
+                in_keys=["observation"],
+                out_keys=["param"],
+            ),
+            TanhModule(in_keys=["param"], out_keys=["action"], spec=action_spec),
+        )
+        exploration_policy = TensorDictSequential(
+            actor,
+            AdditiveGaussianModule(
+                spec=action_spec,
+                sigma_init=1.0,
+                sigma_end=1.0,
+                mean=0.0,
+                std=float(exploration_noise),
+                device=device,
+            ),
+        )
+    qvalue = ValueOperator(_mlp(net_cfg, 1, device), in_keys=["observation", "action"])
+
+    # Materialise the lazy layers with one fake step.
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        td = env.fake_tensordict().to(device)
+        actor(td)
+        qvalue(td)
+    return actor, qvalue, exploration_policy
