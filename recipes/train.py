@@ -167,7 +167,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                     )
 
                 # Learning: utd_ratio updates per collected frame, once past the warm-up.
-                if frames >= warmup:
+                if frames >= warmup and len(replay_buffer) >= cfg["replay_buffer"]["batch_size"]:
                     if train_start is None:
                         train_start = (time.perf_counter(), frames)
                     update_credit += col_cfg["utd_ratio"] * batch.numel()
