@@ -286,6 +286,8 @@ def validate(cfg: Any) -> dict[str, Any]:
     if loss_cfg.get("min_alpha") is not None and loss_cfg.get("max_alpha") is not None:
         if loss_cfg["min_alpha"] > loss_cfg["max_alpha"]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
+    if loss_cfg["name"] == "csac" and loss_cfg["target_kl"] is not None and loss_cfg["beta"] <= 0:
+        _fail("loss.beta", loss_cfg["beta"], "a number > 0 when loss.target_kl is set (beta adapts in log space)")
     if cfg["compile"]["cudagraphs"] and not str(cfg["device"]).startswith("cuda"):
         _fail("compile.cudagraphs", True, "false unless device=cuda")
     if cfg["device"].startswith("cuda"):

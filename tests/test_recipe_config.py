@@ -1,0 +1,149 @@
+"""Config groups compose, values are validated before anything is built, and ``loss=csac`` is in
+TorchRL's ConfigStore."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+from recipe_helpers import CONF, ROOT, TRAIN, compose, env
+
+from torchrl_csac.config import ConfigError, validate
+
+GROUPS = sorted(p.name for p in CONF.iterdir() if p.is_dir())
+
+
+def test_config_has_the_issue_groups():
+    cfg = compose()
+    for key in ("env", "loss", "collector", "replay_buffer", "optim", "network", "logger", "eval",
+                "seed", "device", "total_frames", "compile"):
+        assert key in cfg, key
+    assert set(cfg.compile) == {"enabled", "mode", "cudagraphs"}
+
+
+def test_defaults_are_the_seeds_hyperparameters():
+    cfg = validate(compose())
+    assert (cfg["env"]["task"], cfg["env"]["version"], cfg["loss"]["name"]) == ("HalfCheetah", "v4", "csac")
+    assert cfg["network"]["hidden_sizes"] == [256, 256]
+    assert cfg["optim"]["lr_actor"] == cfg["optim"]["lr_critic"] == 3e-4
+    assert cfg["replay_buffer"]["batch_size"] == 256 and cfg["replay_buffer"]["size"] == 1_000_000
+    assert cfg["loss"]["gamma"] == 0.99 and cfg["loss"]["target_update_eps"] == 0.995
+    assert cfg["collector"]["utd_ratio"] == 1.0 and cfg["collector"]["init_random_frames"] > 0
+    assert cfg["compile"]["enabled"] is False
+
+
+@pytest.mark.parametrize(
+    "group,option",
+    [(g, p.stem) for g in GROUPS for p in sorted((CONF / g).glob("*.yaml"))],
+)
+def test_every_group_option_composes_and_validates(group, option):
+    overrides = [f"{group}={option}"]
+    if (group, option) == ("replay_buffer", "prioritized"):
+        from torchrl_csac.replay import prioritized_available
+
+        if not prioritized_available():
+            with pytest.raises(ConfigError, match="replay_buffer.prioritized"):
+                validate(compose(*overrides))
+            return
+    validate(compose(*overrides))
+
+
+def test_v5_by_override():
+    assert validate(compose("env=hopper", "env.version=v5"))["env"]["version"] == "v5"
+
+
+BAD = [
+    ("loss.prior_update=foo", "loss.prior_update='foo'", "'soft', 'hard', 'step', 'manual'"),
+    ("loss.kl_estimator=mc", "loss.kl_estimator", "'exact', 'sample'"),
+    ("loss.beta=-1", "loss.beta=-1", "[0.0, inf)"),
+    ("loss.target_kl=0", "loss.target_kl=0", "null or"),
+    ("loss.gamma=1.5", "loss.gamma=1.5", "(0.0, 1.0]"),
+    ("loss.loss_function=huber", "loss.loss_function", "'l1', 'l2', 'smooth_l1'"),
+    ("loss.value_estimator=gae", "loss.value_estimator", "'td0', 'td1', 'td_lambda'"),
+    ("collector.frames_per_batch=0", "collector.frames_per_batch=0", ">= 1"),
+    ("collector.utd_ratio=0", "collector.utd_ratio=0", "(0.0, inf)"),
+    ("replay_buffer.batch_size=2000000", "replay_buffer.batch_size", "at most replay_buffer.size"),
+    ("replay_buffer.storage=disk", "replay_buffer.storage", "'lazy_tensor', 'lazy_memmap'"),
+    ("network.activation=gelu", "network.activation", "'relu'"),
+    ("network.hidden_sizes=[]", "network.hidden_sizes", "positive integers"),
+    ("logger.backend=wandb", "logger.backend", "'tensorboard', 'csv', 'none'"),
+    ("seed=-3", "seed=-3", ">= 0"),
+    ("total_frames=0", "total_frames=0", ">= 1"),
+    ("device=tpu", "device='tpu'", "'auto', 'cpu'"),
+    ("compile.mode=fast", "compile.mode", "'default'"),
+    ("compile.cudagraphs=true", "compile.cudagraphs", "device=cuda"),
+    ("env.version=v99", "HalfCheetah-v99", "HalfCheetah-v4"),
+    ("eval.episodes=-1", "eval.episodes", ">= 0"),
+    ("optim.lr_actor=0", "optim.lr_actor=0", "(0.0, inf)"),
+    ("checkpoint.keep_last=0", "checkpoint.keep_last=0", ">= 1"),
+    ("collector=multi_sync collector.frames_per_batch=999", "collector.frames_per_batch=999", "multiple of"),
+]
+
+
+@pytest.mark.parametrize("override,key,allowed", BAD, ids=[b[0] for b in BAD])
+def test_bad_values_raise_one_line_naming_the_key(override, key, allowed):
+    with pytest.raises(ConfigError) as info:
+        validate(compose(*override.split()))
+    message = str(info.value)
+    assert "\n" not in message
+    assert key in message and allowed in message, message
+
+
+def test_bad_type_for_a_loss_option():
+    with pytest.raises(ConfigError, match=r"loss.policy_delay=0 is not allowed"):
+        validate(compose("loss=td3", "loss.policy_delay=0"))
+
+
+@pytest.mark.parametrize(
+    "override,expected",
+    [
+        ("loss.prior_update=foo", "error: loss.prior_update='foo' is not allowed: expected one of 'soft', 'hard', 'step', 'manual'"),
+        ("env=pendulum env.version=v0", "error: env.task/env.version='Pendulum-v0' is not a gymnasium environment"),
+    ],
+)
+def test_train_fails_fast_with_one_line(tmp_path, override, expected):
+    """The recipe exits with status 2 and one line on stderr, before building anything."""
+    proc = subprocess.run(
+        [sys.executable, str(TRAIN), *override.split(), f"hydra.run.dir={tmp_path / 'run'}"],
+        cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert lines[-1].startswith(expected), lines
+    assert not any("Traceback" in line for line in lines)
+    assert not (tmp_path / "run" / "checkpoints").exists()
+
+
+def test_csac_in_torchrl_configstore():
+    import torchrl_csac.trainer_configs  # noqa: F401
+    from hydra.core.config_store import ConfigStore
+
+    repo = ConfigStore.instance().repo
+    assert "csac.yaml" in repo["loss"] and "sac.yaml" in repo["loss"]
+
+
+@pytest.mark.timeout(300)
+def test_torchrl_sac_trainer_trains_csac_by_switching_the_loss(tmp_path, monkeypatch):
+    """TorchRL's config-based SACTrainer, composed from its own ConfigStore entries, gets a
+    CSACLoss from ``loss@loss: csac`` and trains it."""
+    import torch
+    from hydra import compose as hydra_compose, initialize_config_dir
+    from torchrl.trainers.algorithms.configs import instantiate_trainer
+
+    import torchrl_csac.trainer_configs  # noqa: F401
+    from torchrl_csac import CSACLoss
+
+    monkeypatch.chdir(tmp_path)
+    with initialize_config_dir(str(ROOT / "tests" / "configs"), version_base="1.3"):
+        cfg = hydra_compose("torchrl_sac_trainer")
+    trainer = instantiate_trainer(cfg)
+    try:
+        loss = trainer.loss_module
+        assert isinstance(loss, CSACLoss)
+        assert loss.prior_update == "hard" and float(loss._beta) == pytest.approx(0.05)
+        before = {k: v.clone() for k, v in loss.actor_network_params.flatten_keys().items()}
+        trainer.train()
+        after = loss.actor_network_params.flatten_keys()
+        assert any(not torch.equal(before[k], after[k]) for k in before.keys())
+    finally:
+        trainer.collector.shutdown()
