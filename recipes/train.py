@@ -40,7 +40,7 @@ from torchrl_csac.collectors import make_collector, sync_weights
 from torchrl_csac.config import ConfigError, validate
 from torchrl_csac.envs import evaluate, make_env
 from torchrl_csac.loggers import PhaseTimer, make_logger
-from torchrl_csac.losses import loss_terms, make_loss, make_optimizer, q_means
+from torchrl_csac.losses import apply_learning_rates, loss_terms, make_loss, make_optimizer, q_means
 from torchrl_csac.models import make_actor_critic
 from torchrl_csac.replay import make_replay_buffer
 
@@ -111,7 +111,8 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         replay_buffer=replay_buffer if cfg["checkpoint"]["include_replay_buffer"] else None,
         resume_path=resume_path,
     )
-    checkpointer.restore(map_location=device)
+    if checkpointer.restore(map_location=device):
+        apply_learning_rates(optimizer, cfg["optim"])  # the config wins over the saved rates
     frames = run_state["frames"]
     logger = make_logger(cfg["logger"], run_dir=run_state["run_dir"])
 

@@ -22,7 +22,7 @@ from typing import Any
 
 from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer, resolve_checkpoint_path
 
-__all__ = ["make_checkpointer", "resolve_checkpoint_path", "read_run_state"]
+__all__ = ["make_checkpointer", "resolve_checkpoint_path", "read_run_state", "load_run"]
 
 
 def make_checkpointer(
@@ -66,3 +66,30 @@ def make_checkpointer(
 def read_run_state(path: str | Path) -> dict[str, Any]:
     """The ``run_state`` component (frame counters, run folder) of a checkpoint."""
     return dict(Checkpoint.read_component(resolve_checkpoint_path(path), "run_state"))
+
+
+def load_run(path: str | Path, *, device: str = "cpu"):
+    """Rebuild a run's loss module (actor, critics, targets, prior, α, β) from a checkpoint.
+
+    Returns ``(loss_module, cfg)`` where ``cfg`` is the run's validated config. Use it to
+    evaluate or inspect a trained policy: ``loss_module.actor_network`` is the actor.
+    """
+    from omegaconf import OmegaConf
+
+    from torchrl_csac.config import validate
+    from torchrl_csac.envs import make_env
+    from torchrl_csac.losses import make_loss
+    from torchrl_csac.models import make_actor_critic
+
+    path = resolve_checkpoint_path(path)
+    cfg = validate(OmegaConf.create(Checkpoint.read_component(path, "config")))
+    env = make_env(cfg["env"])
+    try:
+        actor, qvalue, _ = make_actor_critic(
+            cfg["network"], env, stochastic=cfg["loss"]["name"] != "td3", device=device
+        )
+        loss, _ = make_loss(cfg["loss"], actor, qvalue, env.action_spec_unbatched)
+    finally:
+        env.close()
+    Checkpoint(loss=loss).load(path, components={"loss"}, map_location=device)
+    return loss, cfg

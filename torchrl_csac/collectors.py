@@ -53,15 +53,16 @@ def make_collector(
         storing_device="cpu",
     )
     if kind == "single":
-        env = make_env(env_cfg, num_envs=envs_per_worker, device="cpu")
-        collector = Collector(env, policy, **common)
+        # Seed before the collector's first reset, so the first observation is seeded too.
+        env = make_env(env_cfg, num_envs=envs_per_worker, device="cpu", seed=seed)
+        return Collector(env, policy, **common)
     else:
         factories = [env_factory(env_cfg, num_envs=envs_per_worker)] * int(collector_cfg["num_workers"])
         cls = MultiSyncCollector if kind == "multi_sync" else MultiAsyncCollector
         extra = {"cat_results": "stack"} if kind == "multi_sync" else {}
         collector = cls(factories, policy, **common, **extra)
     if seed is not None:
-        collector.set_seed(int(seed))
+        collector.set_seed(int(seed))  # worker i gets a seed derived from this one
     return collector
 
 

@@ -17,6 +17,8 @@ __all__ = [
     "VALUE_ESTIMATORS",
     "make_loss",
     "make_optimizer",
+    "apply_learning_rates",
+    "q_means",
     "loss_terms",
 ]
 
@@ -96,6 +98,15 @@ def make_optimizer(optim_cfg: Mapping[str, Any], loss: LossModule) -> torch.opti
         if isinstance(param, nn.Parameter) and param.requires_grad:
             groups.append({"params": [param], "lr": float(optim_cfg[lr_key]), "weight_decay": 0.0, "name": attr})
     return torch.optim.Adam(groups, **common)
+
+
+_LR_KEYS = {"actor": "lr_actor", "critic": "lr_critic", "log_alpha": "lr_alpha", "log_beta": "lr_beta"}
+
+
+def apply_learning_rates(optimizer: torch.optim.Optimizer, optim_cfg: Mapping[str, Any]) -> None:
+    """Set each group's learning rate from the config (after a resume restored the saved ones)."""
+    for group in optimizer.param_groups:
+        group["lr"] = float(optim_cfg[_LR_KEYS[group["name"]]])
 
 
 def loss_terms(out) -> list[str]:

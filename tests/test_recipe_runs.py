@@ -1,0 +1,159 @@
+"""End-to-end runs of ``recipes/train.py`` (subprocesses, Pendulum, tiny budgets)."""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+from recipe_helpers import TINY, TRAIN, csv_scalar, env, run_train
+from torchrl.checkpoint import Checkpoint
+
+from torchrl_csac.checkpoint import load_run, read_run_state, resolve_checkpoint_path
+
+
+def _checkpoints(run_dir):
+    return sorted(p.name for p in (run_dir / "checkpoints").glob("checkpoint-*"))
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("collector", ["single", "multi_sync", "multi_async"])
+@pytest.mark.parametrize("loss", ["csac", "sac", "td3"])
+def test_smoke_loss_x_collector(tmp_path, loss, collector):
+    run = tmp_path / "run"
+    proc = run_train(run, *TINY, f"loss={loss}", f"collector={collector}")
+    assert "finished: 400 frames" in proc.stdout, proc.stdout
+    assert _checkpoints(run)[-1] == "checkpoint-000000000400"
+    assert csv_scalar(run, "eval/return")
+    updates = csv_scalar(run, "train/updates")
+    assert updates[-1][1] > 0
+    assert torch.isfinite(torch.tensor([v for _, v in csv_scalar(run, "loss/loss_qvalue")])).all()
+
+
+@pytest.mark.timeout(300)
+def test_mujoco_smoke(tmp_path):
+    run = tmp_path / "run"
+    proc = run_train(
+        run, *TINY, "env=halfcheetah", "env.max_episode_steps=100", "total_frames=300",
+        "collector.init_random_frames=200", "eval.every_frames=300",
+    )
+    assert "finished: 300 frames" in proc.stdout
+    ((_, length),) = csv_scalar(run, "eval/length")
+    assert length == 100  # a complete (time-limited) episode
+
+
+@pytest.mark.timeout(400)
+def test_checkpoint_then_resume(tmp_path):
+    first = tmp_path / "first"
+    run_train(first, *TINY, "loss.target_kl=0.02")
+    ckpt = resolve_checkpoint_path(first / "checkpoints")
+    state = read_run_state(ckpt)
+    assert state["frames"] == 400 and state["updates"] == 300  # updates from frame 200 on
+    saved = load_run(ckpt)[0].state_dict()
+    assert any("prior" in k for k in saved) and "log_beta" in saved
+
+    # Resume with learning rates too small to move a weight: the online networks written at
+    # the end must equal the checkpoint's, so the resumed run loaded exactly those weights.
+    tiny_lr = [f"optim.{k}=1e-30" for k in ("lr_actor", "lr_critic", "lr_alpha", "lr_beta")]
+    proc = run_train(tmp_path / "second", f"resume={first / 'checkpoints'}", "total_frames=600", *tiny_lr)
+    assert "finished: 600 frames" in proc.stdout, proc.stdout
+    # New checkpoints go next to the resumed one, logs continue in the first run's folder.
+    assert _checkpoints(first)[-1] == "checkpoint-000000000600"
+    resumed = read_run_state(first / "checkpoints")
+    assert resumed["frames"] == 600 and resumed["updates"] == 500
+    steps = [s for s, _ in csv_scalar(first, "train/updates")]
+    assert steps == sorted(steps) and steps[-1] == 600 and 300 in steps
+    final = load_run(first / "checkpoints")[0].state_dict()
+    online = [k for k in saved if k.startswith(("actor_network_params", "qvalue_network_params"))]
+    assert online
+    for key in online:
+        torch.testing.assert_close(final[key], saved[key], rtol=0, atol=0, msg=key)
+    # ... while the target critics did move on (towards the online ones).
+    targets = [k for k in saved if k.startswith("target_qvalue_network_params")]
+    assert targets and any(not torch.equal(final[k], saved[k]) for k in targets)
+
+
+@pytest.mark.timeout(300)
+def test_sigterm_leaves_a_loadable_checkpoint(tmp_path):
+    run = tmp_path / "run"
+    overrides = [*TINY, "total_frames=1000000", "checkpoint.every_frames=0", "eval.every_frames=0", "eval.episodes=0"]
+    proc = subprocess.Popen(
+        [sys.executable, str(TRAIN), *overrides, f"hydra.run.dir={run}"],
+        cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        deadline = time.time() + 120
+        while not list(run.glob("csv/*/scalars/train/updates.csv")):  # training has started
+            assert proc.poll() is None, proc.communicate()[1][-3000:]
+            assert time.time() < deadline, "training did not start"
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err[-3000:]
+    assert "stopped by SIGTERM" in out
+    ckpt = resolve_checkpoint_path(run / "checkpoints")
+    frames = read_run_state(ckpt)["frames"]
+    assert 200 <= frames < 1000000
+    loss, _ = load_run(ckpt)  # loads every tensor
+    assert Checkpoint.manifest(ckpt)["metadata"]["step"] == frames
+
+
+@pytest.mark.timeout(300)
+def test_nan_loss_stops_with_one_line_and_keeps_last_good_checkpoint(tmp_path):
+    run = tmp_path / "run"
+    proc = run_train(run, *TINY, "total_frames=800", "debug.nan_at_frame=500", check=False)
+    assert proc.returncode == 1
+    last = [line for line in proc.stderr.splitlines() if line.strip()][-1]
+    assert last.startswith("error: non-finite loss loss_") and "at frame 500" in last, last
+    assert "last good checkpoint:" in last and "checkpoint-000000000400" in last
+    assert _checkpoints(run) == ["checkpoint-000000000200", "checkpoint-000000000400"]
+    assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.timeout(300)
+def test_same_seed_same_curve(tmp_path):
+    curves = []
+    for name in ("a", "b"):
+        run = tmp_path / name
+        run_train(run, *TINY, "seed=7")
+        curves.append([csv_scalar(run, k) for k in ("loss/loss_qvalue", "loss/loss_actor", "train/episode_return", "eval/return")])
+    assert curves[0] == curves[1]
+    other = tmp_path / "c"
+    run_train(other, *TINY, "seed=8")
+    assert csv_scalar(other, "loss/loss_qvalue") != curves[0][0]
+
+
+@pytest.mark.timeout(300)
+def test_tensorboard_has_the_named_scalars(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run = tmp_path / "run"
+    run_train(run, *TINY, "logger=tensorboard", "logger.every_frames=100")
+    (events_dir,) = {p.parent for p in run.glob("tb/**/events.out.tfevents.*")}
+    acc = EventAccumulator(str(events_dir))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    expected = {
+        "train/episode_return", "train/episode_length", "eval/return",
+        "loss/loss_actor", "loss/loss_qvalue", "loss/loss_alpha",
+        "train/alpha", "train/beta", "train/kl", "train/entropy", "train/q0_mean", "train/q1_mean",
+        "perf/fps", "time/collect", "time/sample", "time/update", "time/eval",
+    }
+    assert expected <= tags, expected - tags
+
+
+@pytest.mark.timeout(400)
+def test_two_job_sweep(tmp_path):
+    sweep = tmp_path / "sweep"
+    cmd = [sys.executable, str(TRAIN), "-m", *TINY, "seed=0,1", f"hydra.sweep.dir={sweep}"]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=380)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    jobs = sorted(p for p in sweep.iterdir() if p.is_dir() and (p / "checkpoints").exists())
+    assert len(jobs) == 2, list(sweep.iterdir())
+    assert proc.stdout.count("finished: 400 frames") == 2
+    assert csv_scalar(jobs[0], "loss/loss_qvalue") != csv_scalar(jobs[1], "loss/loss_qvalue")
