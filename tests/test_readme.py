@@ -34,4 +34,5 @@ def test_readme_example_learns_pendulum_within_5000_frames():
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         returns = [env.rollout(200, actor)["next", "reward"].sum().item() for _ in range(5)]
     assert sum(returns) / 5 > LEARNED_RETURN, returns
-    assert namespace["loss"].prior_updates == namespace["TOTAL_FRAMES"] - 1000
+    # one update per frame from the batch that fills the buffer to 1000 frames (the 5th of 200) on
+    assert namespace["loss"].prior_updates == namespace["TOTAL_FRAMES"] - 4 * 200
