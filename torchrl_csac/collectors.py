@@ -12,6 +12,7 @@ from typing import Any
 
 from torch import nn
 from torchrl.collectors import BaseCollector, Collector, MultiAsyncCollector, MultiSyncCollector
+from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from torchrl_csac.envs import env_factory, make_env
 
@@ -60,7 +61,10 @@ def make_collector(
         factories = [env_factory(env_cfg, num_envs=envs_per_worker)] * int(collector_cfg["num_workers"])
         cls = MultiSyncCollector if kind == "multi_sync" else MultiAsyncCollector
         extra = {"cat_results": "stack"} if kind == "multi_sync" else {}
-        collector = cls(factories, policy, **common, **extra)
+        # Atomic shared-memory weights: workers keep their own copy and switch to the trained
+        # weights only at sync_weights(), never reading a half-written optimizer step.
+        schemes = {"policy": SharedMemWeightSyncScheme(atomic=True)}
+        collector = cls(factories, policy, weight_sync_schemes=schemes, **common, **extra)
     if seed is not None:
         collector.set_seed(int(seed))  # worker i gets a seed derived from this one
     return collector

@@ -1,0 +1,101 @@
+"""In-process checks of the recipe's parts: async workers get new weights, compiled updates
+agree with eager ones."""
+from __future__ import annotations
+
+import copy
+import sys
+
+import pytest
+import torch
+from recipe_helpers import ROOT, compose
+
+from torchrl_csac.collectors import make_collector, sync_weights
+from torchrl_csac.config import validate
+from torchrl_csac.envs import make_env
+from torchrl_csac.losses import make_loss, make_optimizer
+from torchrl_csac.models import make_actor_critic
+
+sys.path.insert(0, str(ROOT / "recipes"))
+from train import make_update  # noqa: E402
+
+PENDULUM = {"task": "Pendulum", "version": "v1", "max_episode_steps": 200, "kwargs": {}}
+SMALL_NET = {"hidden_sizes": [16, 16], "activation": "relu", "default_policy_scale": 1.0, "scale_lb": 1e-4}
+
+
+@pytest.mark.timeout(300)
+def test_multi_async_workers_receive_trained_weights():
+    """Batches collected after a training round (and a weight push) were produced by the new
+    weights: the workers' policy output equals the trained actor's on the same observations."""
+    env = make_env(PENDULUM)
+    actor, qvalue, policy = make_actor_critic(SMALL_NET, env)
+    env.close()
+    cfg = validate(compose("env=pendulum", "collector=multi_async", "network.hidden_sizes=[16,16]",
+                           "replay_buffer.size=10000", "replay_buffer.batch_size=32"))
+    loss, target_updater = make_loss(cfg["loss"], actor, qvalue)
+    optimizer = make_optimizer(cfg["optim"], loss)
+    update = make_update(loss, optimizer, target_updater)
+    collector = make_collector(
+        {"type": "multi_async", "frames_per_batch": 100, "num_workers": 2, "envs_per_worker": 1},
+        PENDULUM, policy, total_frames=3000, init_random_frames=0, seed=0,
+    )
+
+    def worker_gap(batch):
+        """Largest gap between the loc the worker computed and the current actor's loc."""
+        with torch.no_grad():
+            loc = actor.module[0](batch.select("observation").clone())["loc"]
+        return (loc - batch["loc"]).abs().max().item()
+
+    try:
+        batches = iter(collector)
+        first = next(batches)
+        assert worker_gap(first) < 1e-5  # the workers start with the learner's weights
+        before = copy.deepcopy(actor.state_dict())
+        for _ in range(50):  # a round of real updates on collected data
+            update(first[torch.randint(0, first.numel(), (32,))])
+        assert any(not torch.equal(before[k], v) for k, v in actor.state_dict().items())
+        sync_weights(collector)
+        # Batches already queued were collected with the old weights; later ones with the new.
+        gaps = [worker_gap(next(batches)) for _ in range(12)]
+        assert max(gaps) > 1e-4, gaps  # the weights did change ...
+        assert gaps[-1] < 1e-4 and gaps[-2] < 1e-4, gaps  # ... and the workers use the new ones
+    finally:
+        collector.shutdown()
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+@pytest.mark.parametrize("loss_name", ["csac", "sac"])
+def test_compiled_update_matches_eager(loss_name):
+    """``compile.enabled=true`` wraps the same update in ``torch.compile``: same losses, same
+    weights after a few steps (inductor draws random numbers like eager with fallback_random)."""
+    import torch._inductor.config as inductor_config
+
+    env = make_env(PENDULUM)
+    cfg = validate(compose("env=pendulum", f"loss={loss_name}", "network.hidden_sizes=[16,16]"))
+    torch.manual_seed(0)
+    actor, qvalue, _ = make_actor_critic(SMALL_NET, env)
+    data = env.rollout(300, break_when_any_done=False)
+    env.close()
+    modules = []
+    for _ in range(2):
+        loss, target_updater = make_loss(cfg["loss"], copy.deepcopy(actor), copy.deepcopy(qvalue))
+        modules.append((loss, make_update(loss, make_optimizer(cfg["optim"], loss), target_updater)))
+    (eager_loss, eager), (comp_loss, compiled) = modules
+    comp_loss.load_state_dict(eager_loss.state_dict())
+    compiled = torch.compile(compiled)
+    old = inductor_config.fallback_random
+    inductor_config.fallback_random = True
+    try:
+        for step in range(3):
+            batch = data[torch.arange(step * 64, step * 64 + 64)]
+            torch.manual_seed(step)
+            out_e = eager(batch.clone())
+            torch.manual_seed(step)
+            out_c = compiled(batch.clone())
+            for key in out_e.keys():
+                torch.testing.assert_close(out_c[key], out_e[key], rtol=1e-4, atol=1e-5, msg=key)
+    finally:
+        inductor_config.fallback_random = old
+    sd_e, sd_c = eager_loss.state_dict(), comp_loss.state_dict()
+    for key in sd_e:
+        torch.testing.assert_close(sd_c[key], sd_e[key], rtol=1e-4, atol=1e-5, msg=key)
