@@ -145,7 +145,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     episodes, losses = [], []
     update_credit = 0.0
     nan_at = cfg["debug"]["nan_at_frame"]
-    train_start = None  # (time, frames) at the first update, for the summary's training speed
+    train_start = train_end = None  # (time, frames) after the first / last learning batch
     stop_reason = "done"
 
     stop = StopOnSignal()
@@ -168,9 +168,8 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                     )
 
                 # Learning: utd_ratio updates per collected frame, once past the warm-up.
-                if frames >= warmup and len(replay_buffer) >= cfg["replay_buffer"]["batch_size"]:
-                    if train_start is None:
-                        train_start = (time.perf_counter(), frames)
+                learning = frames >= warmup and len(replay_buffer) >= cfg["replay_buffer"]["batch_size"]
+                if learning:
                     update_credit += col_cfg["utd_ratio"] * batch.numel()
                     n_updates, update_credit = int(update_credit), update_credit - int(update_credit)
                     batch_losses = None
@@ -196,6 +195,10 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                         losses.append(mean)
                     with timer("sync"):
                         sync_weights(collector)
+                    # Steady-state speed for the summary: from the end of the first learning batch.
+                    train_end = (time.perf_counter(), frames)
+                    if train_start is None:
+                        train_start = train_end
 
                 # Evaluation: complete deterministic episodes on the separate env.
                 eval_every = cfg["eval"]["every_frames"]
@@ -263,13 +266,13 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         if logger is not None:
             logger.close()
 
-    elapsed = time.perf_counter() - train_start[0] if train_start else float("nan")
+    measured = train_start is not None and train_end[1] > train_start[1]
     return {
         "frames": frames,
         "updates": run_state["updates"],
         "stopped_by": stop_reason,
         "last_eval_return": run_state["last_eval_return"],
-        "train_fps": (frames - train_start[1]) / elapsed if train_start and elapsed > 0 else float("nan"),
+        "train_fps": (train_end[1] - train_start[1]) / (train_end[0] - train_start[0]) if measured else float("nan"),
         "checkpoint": str(ckpt or (checkpointer.rotation.latest() if checkpointer.rotation else "")),
         "run_dir": run_state["run_dir"],
     }

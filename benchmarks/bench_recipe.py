@@ -1,0 +1,199 @@
+"""End-to-end env steps per second: recipe SAC / CSAC (eager, compiled) vs a plain-PyTorch loop.
+
+Every row is one fresh subprocess on the same machine, run one after the other in one
+invocation, with the same thread count (default 1), one update per env step, batch 256, 2x256
+MLPs, HalfCheetah-v4. Rows:
+
+* ``plain``: ``benchmarks/plain_sac.py`` (CleanRL style: gymnasium + NumPy buffer + nn.Modules);
+* ``recipe``: ``recipes/train.py``'s ``train()`` (TorchRL env/collector/buffer, our loop) with
+  ``loss=sac`` (TorchRL's ``SACLoss``) and ``loss=csac``; logging, eval and checkpoints off;
+* ``sactrainer``: TorchRL's own config-based ``SACTrainer`` (ConfigStore entries, as in
+  ``sota-implementations/sac_trainer``) on the same sizes, ``loss@loss=sac`` and ``csac``.
+
+Speeds are measured after the random warm-up (steady state). The "bound" column is the rate
+one update per step would reach if the update ran at the measured dense-matmul rate of this CPU
+(FLOPs of one SAC update counted with ``torch.utils.flop_counter.FlopCounterMode``).
+
+    python benchmarks/bench_recipe.py                # the committed benchmarks/bench_recipe.txt
+    python benchmarks/bench_recipe.py --frames 1000 --no-compile   # a quick look
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "recipes"), str(ROOT / "benchmarks")]
+
+
+def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, threads: int, env: str) -> dict:
+    from hydra import compose, initialize_config_dir
+
+    from torchrl_csac.config import validate
+    from train import train
+
+    task, version = env.rsplit("-", 1)
+    overrides = [
+        f"loss={loss}", f"env.task={task}", f"env.version={version}",
+        f"total_frames={warmup + batch + frames}", f"collector.init_random_frames={warmup}",
+        f"collector.frames_per_batch={batch}", f"replay_buffer.size={warmup + batch + frames}",
+        "logger=none", "eval=none", "checkpoint.every_frames=0", "progress_bar=false",
+        f"threads={threads}", f"compile.enabled={str(compiled).lower()}",
+    ]
+    with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
+        cfg = validate(compose("config", overrides=overrides))
+    with tempfile.TemporaryDirectory() as run_dir:
+        summary = train(cfg, run_dir=run_dir)
+    return {"fps": summary["train_fps"], "updates": summary["updates"]}
+
+
+def _plain(compiled: bool, frames: int, warmup: int, threads: int, env: str) -> dict:
+    import plain_sac
+
+    # plain_sac times from its first update on; give it the same measured frames.
+    out = plain_sac.run(env, frames=warmup + frames, warmup=warmup, threads=threads, compile=compiled)
+    return {"fps": out["fps"], "updates": frames}
+
+
+def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, env: str) -> dict:
+    """TorchRL's SACTrainer from its ConfigStore (our tests/configs trainer yaml, resized)."""
+    import gymnasium as gym
+    import torch
+    from hydra import compose, initialize_config_dir
+    from torchrl.trainers.algorithms.configs import instantiate_trainer
+
+    import torchrl_csac.trainer_configs  # noqa: F401
+
+    torch.set_num_threads(threads)
+    probe = gym.make(env)
+    obs, act = probe.observation_space.shape[0], probe.action_space.shape[0]
+    probe.close()
+    total = warmup + frames
+    overrides = [
+        f"loss@loss={loss}", "loss.prior_update=soft", "loss.beta=0.01", "loss.loss_function=l2",
+        f"networks.policy_network.in_features={obs}", f"networks.policy_network.out_features={2 * act}",
+        "networks.policy_network.num_cells=[256,256]", f"networks.qvalue_network.in_features={obs + act}",
+        "networks.qvalue_network.num_cells=[256,256]", f"training_env.create_env_fn.base_env.env_name={env}",
+        "transform0.max_steps=1000", f"collector.total_frames={total}", f"collector.frames_per_batch={batch}",
+        f"collector.init_random_frames={warmup}", f"replay_buffer.storage.max_size={total}",
+        "replay_buffer.batch_size=256", f"trainer.optim_steps_per_batch={batch}", "logger=null",
+        "trainer.logger=null",
+    ]
+    if loss == "sac":
+        overrides = [o for o in overrides if not o.startswith(("loss.prior_update", "loss.beta"))]
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)
+        with initialize_config_dir(str(ROOT / "tests" / "configs"), version_base="1.3"):
+            cfg = compose("torchrl_sac_trainer", overrides=overrides)
+        trainer = instantiate_trainer(cfg)
+        stamps = []
+        trainer.register_op("post_steps", lambda: stamps.append(time.perf_counter()))
+        try:
+            trainer.train()
+        finally:
+            trainer.collector.shutdown()
+    # One stamp per collected batch; the warm-up batches run no updates. Time the batches
+    # after the first learning one, like the recipe rows.
+    learn = stamps[warmup // batch:]
+    fps = (len(learn) - 1) * batch / (learn[-1] - learn[0]) if len(learn) > 1 else float("nan")
+    return {"fps": fps, "updates": (len(stamps) - warmup // batch) * batch}
+
+
+def _one(args) -> None:
+    kind, loss, mode = args.one.split(":")
+    compiled = mode == "compiled"
+    if kind == "plain":
+        out = _plain(compiled, args.frames, args.warmup, args.threads, args.env)
+    elif kind == "recipe":
+        out = _recipe(loss, compiled, args.frames, args.warmup, args.batch, args.threads, args.env)
+    else:
+        out = _sactrainer(loss, args.frames, args.warmup, args.batch, args.threads, args.env)
+    print("RESULT " + json.dumps(out))
+
+
+def matmul_bound(env: str, threads: int) -> tuple[float, float, float]:
+    """(GFLOP/s of 256-sized dense matmuls, FLOPs of one plain SAC update, updates/s bound)."""
+    import gymnasium as gym
+    import torch
+    from torch.utils.flop_counter import FlopCounterMode
+
+    import plain_sac
+
+    torch.set_num_threads(threads)
+    probe = gym.make(env)
+    obs, act = probe.observation_space.shape[0], probe.action_space.shape[0]
+    agent = plain_sac.SAC(obs, act, probe.action_space.low, probe.action_space.high)
+    probe.close()
+    batch = [torch.randn(256, obs), torch.rand(256, act) * 2 - 1, torch.randn(256), torch.randn(256, obs), torch.zeros(256)]
+    with FlopCounterMode(display=False) as counter:
+        agent.update(*batch)
+    flops = counter.get_total_flops()
+    a, b = torch.randn(256, 256), torch.randn(256, 256)
+    for _ in range(50):
+        a @ b
+    n, start = 2000, time.perf_counter()
+    for _ in range(n):
+        a @ b
+    rate = 2 * 256**3 * n / (time.perf_counter() - start)
+    return rate / 1e9, flops, rate / flops
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="HalfCheetah-v4")
+    parser.add_argument("--frames", type=int, default=2000, help="measured frames per row (after warm-up)")
+    parser.add_argument("--warmup", type=int, default=1000, help="random warm-up frames")
+    parser.add_argument("--batch", type=int, default=500, help="collector frames_per_batch (recipe, SACTrainer)")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--no-compile", action="store_true", help="skip the torch.compile rows")
+    parser.add_argument("--no-trainer", action="store_true", help="skip the SACTrainer rows")
+    parser.add_argument("--one", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.one:
+        return _one(args)
+
+    rows = ["plain:sac:eager", "recipe:sac:eager", "recipe:csac:eager"]
+    if not args.no_trainer:
+        rows += ["sactrainer:sac:eager", "sactrainer:csac:eager"]
+    if not args.no_compile:
+        rows += ["plain:sac:compiled", "recipe:sac:compiled", "recipe:csac:compiled"]
+    import torch
+
+    gflops, flops, bound = matmul_bound(args.env, args.threads)
+    print(f"# bench_recipe: {args.env}, {args.frames} measured frames after {args.warmup} random ones, "
+          f"1 update/frame, batch 256, 2x256 MLPs, {args.threads} thread(s)")
+    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
+          f"python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}")
+    print(f"# matmul 256x256x256: {gflops:.1f} GFLOP/s; one SAC update = {flops / 1e6:.1f} MFLOP "
+          f"-> bound {bound:.0f} updates/s")
+    results = {}
+    for row in rows:
+        cmd = [sys.executable, __file__, "--one", row, "--env", args.env, "--frames", str(args.frames),
+               "--warmup", str(args.warmup), "--batch", str(args.batch), "--threads", str(args.threads)]
+        start = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tempfile.gettempdir())
+        wall = time.perf_counter() - start
+        lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
+        if proc.returncode or not lines:
+            print(f"{row:24s} FAILED: {proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else proc.returncode}")
+            continue
+        results[row] = json.loads(lines[-1][7:])
+        results[row]["wall"] = wall
+    base = results.get("plain:sac:eager", {}).get("fps")
+    base_c = results.get("plain:sac:compiled", {}).get("fps")
+    print(f"{'row':24s} {'frames/s':>9s} {'vs plain eager':>15s} {'vs plain same mode':>19s} {'of bound':>9s} {'process s':>10s}")
+    for row, res in results.items():
+        same = base_c if row.endswith("compiled") else base
+        print(f"{row:24s} {res['fps']:9.1f} {res['fps'] / base if base else float('nan'):14.2f}x "
+              f"{res['fps'] / same if same else float('nan'):18.2f}x {res['fps'] / bound:8.1%} {res['wall']:10.1f}")
+
+
+if __name__ == "__main__":
+    main()
