@@ -1,0 +1,74 @@
+"""Learning curves, a final-return table (mean ± std, IQM [95 % CI]) and a raw-curve CSV from runs.
+
+    python recipes/results.py outputs/ multirun/2026-01-01_00-00-00 --out benchmarks/results
+    python recipes/results.py multirun/ablation --group-by loss.prior_update --out benchmarks/ablation
+    python recipes/results.py --from-csv benchmarks/results/curves.csv --out benchmarks/results
+
+Run folders (``.hydra/config.yaml``) are found recursively; see docs/results.md for the outputs.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from torchrl_csac.results import EVAL_TAG, discover_runs, read_curves_csv, write_results
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("paths", nargs="*", help="run folders or sweep folders, searched recursively")
+    p.add_argument("--out", default="benchmarks/results", help="output folder (default: %(default)s)")
+    p.add_argument("--from-csv", help="regenerate from a curves.csv written earlier instead of run folders")
+    p.add_argument("--last-k", type=int, default=5, help="final return = mean of the last K evaluations (default: 5)")
+    p.add_argument("--metric", default=EVAL_TAG, help="scalar tag of the return (default: %(default)s)")
+    p.add_argument("--group-by", action="append", default=[], metavar="FIELD",
+                   help="config field added to the algorithm label, e.g. loss.prior_update (repeatable)")
+    p.add_argument("--env-by", action="append", default=[], metavar="FIELD",
+                   help="config field added to the env label, e.g. a dynamics-shift setting (repeatable)")
+    p.add_argument("--keep-duplicates", action="store_true",
+                   help="keep every run sharing env/algorithm/seed (default: keep the longest one)")
+    p.add_argument("--reps", type=int, default=50_000, help="bootstrap replications (default: %(default)s)")
+    p.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default: 0)")
+    args = p.parse_args(argv)
+    if bool(args.paths) == bool(args.from_csv):
+        p.error("give run/sweep folders or --from-csv, not both and not neither")
+    if args.from_csv and (args.group_by or args.env_by):
+        p.error("--group-by/--env-by apply to run folders; a CSV keeps the labels it was written with")
+    if args.last_k < 1:
+        p.error("--last-k must be >= 1")
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
+    out = Path(args.out)
+    try:
+        if args.from_csv:
+            src = Path(args.from_csv)
+            runs = read_curves_csv(src)
+            same = (out / "curves.csv").resolve() == src.resolve()
+            write_csv = not same
+        else:
+            runs = discover_runs(
+                args.paths, metric=args.metric, group_by=args.group_by, env_by=args.env_by,
+                keep_duplicates=args.keep_duplicates, log=log,
+            )
+            write_csv = True
+        result = write_results(
+            runs, out, metric=args.metric, last_k=args.last_k, reps=args.reps, seed=args.bootstrap_seed,
+            write_csv=write_csv,
+        )
+    except (FileNotFoundError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(result["table"])
+    log(f"{len(runs)} runs -> {out}/results.md, summary.csv, "
+        + ("curves.csv, " if write_csv else "")
+        + ", ".join(p.name for p in result["pngs"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

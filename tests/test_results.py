@@ -1,0 +1,262 @@
+"""The results tool on small synthetic run folders (Hydra config + TensorBoard events, the recipe's tags)."""
+from __future__ import annotations
+
+import csv
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rliable")
+pytest.importorskip("matplotlib")
+
+from torchrl_csac import results as R  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CLI = ROOT / "recipes" / "results.py"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+STEPS = [10_000, 20_000, 30_000, 40_000, 50_000, 60_000]
+
+# What Hydra saves as .hydra/config.yaml: the composed config, interpolations unresolved.
+CONFIG = """\
+env:
+  task: {task}
+  version: v4
+  max_episode_steps: 1000
+  kwargs: {{}}
+loss:
+  name: {loss}
+  beta: {beta}
+  prior_update: {prior}
+logger:
+  backend: {backend}
+  subdir: {subdir}
+  exp_name: ${{loss.name}}_${{env.task}}-${{env.version}}_seed${{seed}}
+  every_frames: 1000
+seed: {seed}
+total_frames: 60000
+"""
+
+
+def make_run(run_dir, *, task="HalfCheetah", loss="csac", seed=0, returns, steps=STEPS, kl=None,
+             beta=0.01, prior="soft", backend="tensorboard", extra=None):
+    """A folder as recipes/train.py leaves it: .hydra/config.yaml and the logger's files."""
+    run_dir = Path(run_dir)
+    (run_dir / ".hydra").mkdir(parents=True)
+    subdir = "tb" if backend == "tensorboard" else "csv"
+    (run_dir / ".hydra" / "config.yaml").write_text(
+        CONFIG.format(task=task, loss=loss, seed=seed, beta=beta, prior=prior, backend=backend, subdir=subdir)
+    )
+    exp = run_dir / subdir / f"{loss}_{task}-v4_seed{seed}"
+    scalars = {"eval/return": list(zip(steps, returns)), "eval/length": [(s, 1000.0) for s in steps]}
+    if kl is not None:
+        scalars["train/kl"] = [(s, kl) for s in steps]
+        scalars["train/beta"] = [(s, beta) for s in steps]
+    for tag, points in (extra or {}).items():
+        scalars[tag] = points
+    if backend == "tensorboard":
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(log_dir=str(exp))
+        for tag, points in scalars.items():
+            for s, v in points:
+                writer.add_scalar(tag, v, global_step=s)
+        writer.close()
+    else:  # TorchRL's CSVLogger layout: scalars/<tag>.csv with "step,value" lines
+        for tag, points in scalars.items():
+            f = exp / "scalars" / f"{tag}.csv"
+            f.parent.mkdir(parents=True, exist_ok=True)
+            f.write_text("".join(f"{s},{v}\n" for s, v in points))
+    return run_dir
+
+
+def flat(final, n=len(STEPS)):
+    """A curve rising to ``final`` whose last 5 values are all ``final`` (integers: exact in float32)."""
+    return [0.0] * (n - 5) + [float(final)] * 5
+
+
+@pytest.fixture
+def five_seeds(tmp_path):
+    """HalfCheetah csac seeds with finals 1, 2, 3, 4, 100 and sac seeds with finals 10, 20, 30."""
+    root = tmp_path / "outputs"
+    for seed, final in enumerate([1, 2, 3, 4, 100]):
+        make_run(root / "HalfCheetah-v4" / "csac" / f"seed{seed}_2026", seed=seed, returns=flat(final), kl=0.5)
+    for seed, final in enumerate([10, 20, 30]):
+        make_run(root / "HalfCheetah-v4" / "sac" / f"seed{seed}_2026", loss="sac", seed=seed, returns=flat(final))
+    return root
+
+
+def test_reads_config_labels_and_tensorboard_curve(tmp_path):
+    run = make_run(tmp_path / "r", task="Hopper", seed=3, returns=[1, 2, 3, 4, 5, 6], kl=0.25)
+    loaded = R.load_run(run)
+    assert loaded.key == ("Hopper-v4", "csac", 3)
+    steps, values = loaded.curves["eval/return"]
+    np.testing.assert_array_equal(steps, STEPS)
+    np.testing.assert_array_equal(values, [1, 2, 3, 4, 5, 6])
+    np.testing.assert_allclose(loaded.curves["train/kl"][1], 0.25)
+    assert "eval/length" not in loaded.curves  # only the tags asked for
+
+
+def test_csv_logger_runs_are_read_too(tmp_path):
+    run = make_run(tmp_path / "r", backend="csv", returns=[1, 2, 3, 4, 5, 6])
+    np.testing.assert_array_equal(R.load_run(run).curves["eval/return"][1], [1, 2, 3, 4, 5, 6])
+
+
+def test_groups_by_env_algorithm_seed_and_sweep_jobs(tmp_path):
+    root = tmp_path / "runs"
+    make_run(root / "single" / "HalfCheetah-v4" / "csac" / "seed0_x", seed=0, returns=flat(1))
+    # A Hydra multirun sweep folder: multirun.yaml and numbered job folders.
+    sweep = root / "multirun" / "2026-01-01_00-00-00"
+    sweep.mkdir(parents=True)
+    (sweep / "multirun.yaml").write_text("hydra: {}\n")
+    for num, (task, loss, seed) in enumerate([("Hopper", "csac", 0), ("Hopper", "sac", 0), ("Hopper", "csac", 1)]):
+        make_run(sweep / f"{num}_{task}-v4_{loss}_seed{seed}", task=task, loss=loss, seed=seed, returns=flat(num))
+    # A folder with a config but no evaluation (e.g. a resumed run's new Hydra folder) is skipped.
+    (root / "resumed" / ".hydra").mkdir(parents=True)
+    (root / "resumed" / ".hydra" / "config.yaml").write_text(CONFIG.format(
+        task="Hopper", loss="csac", seed=5, beta=0.01, prior="soft", backend="tensorboard", subdir="tb"))
+    notes = []
+    runs = R.discover_runs([root], log=notes.append)
+    assert sorted(r.key for r in runs) == [
+        ("HalfCheetah-v4", "csac", 0), ("Hopper-v4", "csac", 0), ("Hopper-v4", "csac", 1), ("Hopper-v4", "sac", 0)]
+    assert any("resumed" in n and "skipped" in n for n in notes)
+    groups = R.group_runs(runs)
+    assert {k: [r.seed for r in v] for k, v in groups.items()} == {
+        ("HalfCheetah-v4", "csac"): [0], ("Hopper-v4", "csac"): [0, 1], ("Hopper-v4", "sac"): [0]}
+    # The sweep folder alone is a valid argument, and so is one job folder.
+    assert len(R.discover_runs([sweep])) == 3
+    assert len(R.discover_runs([sweep / "0_Hopper-v4_csac_seed0"])) == 1
+
+
+def test_group_by_config_field_splits_an_ablation(tmp_path):
+    sweep = tmp_path / "multirun" / "abl"
+    num = 0
+    for prior in ("soft", "hard", "step"):
+        for seed in (0, 1):
+            make_run(sweep / f"{num}_HalfCheetah-v4_csac_seed{seed}", seed=seed, prior=prior,
+                     returns=flat(seed + 1), kl={"soft": 0.1, "hard": 0.2, "step": 0.3}[prior])
+            num += 1
+    make_run(sweep / f"{num}_HalfCheetah-v4_sac_seed0", loss="sac", seed=0, returns=flat(7))
+    # Without --group-by the three schedules share one label: one run per seed survives.
+    notes = []
+    assert len(R.discover_runs([sweep], log=notes.append)) == 3
+    assert sum("duplicate" in n for n in notes) == 4
+    runs = R.discover_runs([sweep], group_by=["loss.prior_update"])
+    algos = {r.algorithm for r in runs}
+    assert algos == {"csac (prior_update=soft)", "csac (prior_update=hard)", "csac (prior_update=step)",
+                     "sac (prior_update=soft)"}
+    summaries = {s.algorithm: s for s in R.summarize(runs, reps=500)}
+    assert summaries["csac (prior_update=hard)"].n == 2
+    assert summaries["csac (prior_update=hard)"].kl == pytest.approx(0.2)
+    assert summaries["csac (prior_update=step)"].kl == pytest.approx(0.3)
+    table = R.markdown_table(list(summaries.values()))
+    assert "mean KL" in table and "0.3000" in table
+    beta_runs = R.discover_runs([sweep], group_by=["loss.beta"], keep_duplicates=True)
+    assert {r.algorithm for r in beta_runs} == {"csac (beta=0.01)", "sac (beta=0.01)"}
+
+
+def test_duplicate_seed_keeps_the_longest_run(tmp_path):
+    make_run(tmp_path / "a", seed=0, returns=[1, 2, 3], steps=STEPS[:3])
+    make_run(tmp_path / "b", seed=0, returns=flat(9))
+    (run,) = R.discover_runs([tmp_path], log=lambda _: None)
+    assert run.run_dir.endswith("b")
+    assert len(R.discover_runs([tmp_path], keep_duplicates=True)) == 2
+
+
+def test_final_return_table_known_values(five_seeds):
+    runs = R.discover_runs([five_seeds])
+    summaries = {s.algorithm: s for s in R.summarize(runs, last_k=5, reps=2000)}
+    csac, sac = summaries["csac"], summaries["sac"]
+    assert csac.n == 5 and csac.seeds == [0, 1, 2, 3, 4]
+    np.testing.assert_allclose(csac.finals, [1, 2, 3, 4, 100])
+    finals = np.array([1, 2, 3, 4, 100.0])
+    assert csac.mean == pytest.approx(22.0)
+    assert csac.std == pytest.approx(math.sqrt(((finals - 22) ** 2).sum() / 4))  # 43.6463...
+    # IQM = 25 % trimmed mean: floor(0.25 * 5) = 1 score cut at each end -> mean(2, 3, 4) = 3.
+    assert csac.iqm == pytest.approx(3.0)
+    assert csac.ci_low <= csac.iqm <= csac.ci_high
+    assert csac.ci_low >= 1 and csac.ci_high <= 100 and csac.ci_high > csac.ci_low
+    # 3 seeds: floor(0.75) = 0 cut, the IQM is the mean.
+    assert sac.mean == pytest.approx(20.0) and sac.std == pytest.approx(10.0) and sac.iqm == pytest.approx(20.0)
+    assert sac.ci_low <= 20 <= sac.ci_high
+    assert csac.kl == pytest.approx(0.5) and sac.kl is None
+    assert csac.frames == (60_000, 60_000)
+    table = R.markdown_table(list(summaries.values()))
+    assert "| HalfCheetah-v4 | csac | 5 | 60,000 | 22.0 ± 43.6 | 3.0 [" in table
+    assert "| HalfCheetah-v4 | sac | 3 | 60,000 | 20.0 ± 10.0 | 20.0 [" in table
+
+
+def test_iqm_of_eight_and_last_k():
+    assert R.iqm_with_ci(np.arange(1, 9), reps=500)[0] == pytest.approx(4.5)  # mean(3, 4, 5, 6)
+    iqm, lo, hi = R.iqm_with_ci([7.0])  # one seed: no interval
+    assert iqm == 7.0 and math.isnan(lo) and math.isnan(hi)
+    run = R.Run("E", "a", 0, "r", {"eval/return": (np.arange(6.0), np.array([0, 0, 0, 10, 20, 30.0]))})
+    assert R.final_returns([run], last_k=2)[0] == 25.0
+    assert R.final_returns([run], last_k=100)[0] == 10.0  # fewer evaluations than k: all of them
+
+
+def test_mean_curve_interpolates_onto_a_common_grid():
+    a = R.Run("E", "x", 0, "a", {"eval/return": (np.array([0.0, 10, 20]), np.array([0.0, 10, 20]))})
+    b = R.Run("E", "x", 1, "b", {"eval/return": (np.array([5.0, 15, 25]), np.array([10.0, 20, 30]))})
+    grid, mean, lo, hi = R.mean_curve([a, b])
+    np.testing.assert_array_equal(grid, [5, 10, 15, 20])  # only where both seeds have data
+    # a(t) = t, b(t) = t + 5 on [5, 25]  ->  mean = t + 2.5
+    np.testing.assert_allclose(mean, grid + 2.5)
+    assert np.all(lo < mean) and np.all(hi > mean)
+    np.testing.assert_allclose(hi - mean, mean - lo)
+
+
+def test_outputs_pngs_and_csv_round_trip(five_seeds, tmp_path):
+    make_run(five_seeds / "Hopper-v4" / "csac" / "seed0_2026", task="Hopper", seed=0, returns=flat(5))
+    out = tmp_path / "results"
+    runs = R.discover_runs([five_seeds])
+    res = R.write_results(runs, out, reps=1000)
+    names = sorted(p.name for p in res["pngs"])
+    assert names == ["curves_HalfCheetah-v4.png", "curves_Hopper-v4.png", "kl_HalfCheetah-v4.png"]
+    for p in res["pngs"]:
+        data = p.read_bytes()
+        assert data[:8] == PNG_MAGIC and len(data) > 1000
+    rows = list(csv.DictReader(open(out / "curves.csv")))
+    assert set(rows[0]) == set(R.CSV_COLUMNS)
+    assert len([r for r in rows if r["tag"] == "eval/return"]) == 9 * len(STEPS)
+    assert {r["run_dir"] for r in rows} == {r.run_dir for r in runs}
+    table = (out / "results.md").read_text()
+    # Regenerating from the CSV alone gives the same table.
+    again = R.read_curves_csv(out / "curves.csv")
+    assert sorted(r.key for r in again) == sorted(r.key for r in runs)
+    out2 = tmp_path / "from_csv"
+    res2 = R.write_results(again, out2, reps=1000)
+    assert (out2 / "results.md").read_text() == table
+    assert (out2 / "curves.csv").read_text() == (out / "curves.csv").read_text()
+    assert sorted(p.name for p in res2["pngs"]) == names
+    summary = list(csv.DictReader(open(out / "summary.csv")))
+    assert [float(s["iqm"]) for s in summary if s["algorithm"] == "csac" and s["env"] == "HalfCheetah-v4"] == [3.0]
+
+
+def test_command_line_runs_and_from_csv(five_seeds, tmp_path, capsys):
+    out = tmp_path / "cli"
+    cmd = [sys.executable, str(CLI), str(five_seeds), "--out", str(out), "--last-k", "5", "--reps", "1000"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "| HalfCheetah-v4 | csac | 5 |" in proc.stdout
+    table = (out / "results.md").read_text()
+    csv_text = (out / "curves.csv").read_text()
+    (out / "results.md").unlink()
+    (out / "curves_HalfCheetah-v4.png").unlink()
+    # --from-csv, and a bad path, in-process (the same main(); saves two interpreter starts).
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("results_cli", CLI)
+    cli = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cli)
+    assert cli.main(["--from-csv", str(out / "curves.csv"), "--out", str(out), "--reps", "1000"]) == 0
+    assert (out / "results.md").read_text() == table
+    assert (out / "curves.csv").read_text() == csv_text  # not rewritten in place
+    assert (out / "curves_HalfCheetah-v4.png").read_bytes()[:8] == PNG_MAGIC
+    assert cli.main([str(tmp_path / "nope"), "--out", str(out)]) == 2
+    assert "no such run" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main([str(five_seeds), "--from-csv", str(out / "curves.csv")])

@@ -1,0 +1,480 @@
+"""Results tool: learning curves, final-return table (mean ± std, IQM [95 % CI]) and a raw-curve CSV.
+
+Reads the runs written by ``recipes/train.py``. A run folder is any folder holding
+``.hydra/config.yaml``; its scalars are read from the TensorBoard event files under it
+(``<run>/<logger.subdir>/<logger.exp_name>/events.out.tfevents.*``) or, for ``logger=csv`` runs, from
+TorchRL's CSV logger files (``<run>/<logger.subdir>/<exp_name>/scalars/<tag>.csv``). Folders are
+searched recursively, so a Hydra multirun sweep folder (numbered job folders) works as well.
+
+Each run is labelled from its saved config: env = ``env.task-env.version`` (plus any ``env_by``
+fields), algorithm = ``loss.name`` (plus ``field=value`` for each ``group_by`` field, for ablations),
+seed = ``seed``. The x axis is env frames: the recipe logs every scalar with ``step=frames``.
+
+    runs = discover_runs(["outputs", "multirun"], group_by=["loss.beta"])
+    write_results(runs, "benchmarks/results", last_k=5)
+
+or, from the CSV that ``write_results`` wrote, ``write_results(read_curves_csv(path), out)``.
+The command line is ``recipes/results.py``; docs/results.md explains every output.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import re
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+__all__ = [
+    "EVAL_TAG", "KL_TAG", "BETA_TAG", "Run", "GroupSummary",
+    "discover_runs", "load_run", "read_scalars", "dedupe_runs",
+    "final_returns", "summarize", "iqm_with_ci", "mean_curve",
+    "markdown_table", "plot_curves", "write_curves_csv", "read_curves_csv", "write_results",
+]
+
+EVAL_TAG = "eval/return"   # mean return of the deterministic evaluation episodes (recipe: eval/<k>)
+KL_TAG = "train/kl"        # CSACLoss's KL(pi || prior), mean over the logged updates
+BETA_TAG = "train/beta"    # CSACLoss's KL weight (changes when loss.target_kl is set)
+CSV_COLUMNS = ("env", "algorithm", "seed", "run_dir", "tag", "step", "value")
+
+
+@dataclass
+class Run:
+    env: str
+    algorithm: str
+    seed: int
+    run_dir: str
+    curves: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # tag -> (steps, values)
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return self.env, self.algorithm, self.seed
+
+
+# --------------------------------------------------------------------------------------------- reading
+def _select(cfg, key: str):
+    from omegaconf import OmegaConf
+
+    return OmegaConf.select(cfg, key, default=None, throw_on_resolution_failure=False)
+
+
+def _fmt_value(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def _labels(cfg, group_by: Sequence[str], env_by: Sequence[str]) -> tuple[str, str, int]:
+    task, version = _select(cfg, "env.task"), _select(cfg, "env.version")
+    env = f"{task}-{version}" if version is not None else str(task)
+    env_extra = [f"{k.split('.')[-1]}={_fmt_value(_select(cfg, k))}" for k in env_by if _select(cfg, k) is not None]
+    if env_extra:
+        env = f"{env} ({', '.join(env_extra)})"
+    algorithm = str(_select(cfg, "loss.name"))
+    extra = [f"{k.split('.')[-1]}={_fmt_value(_select(cfg, k))}" for k in group_by if _select(cfg, k) is not None]
+    if extra:
+        algorithm = f"{algorithm} ({', '.join(extra)})"
+    seed = _select(cfg, "seed")
+    return env, algorithm, int(seed) if seed is not None else 0
+
+
+def _dedupe_steps(steps: Iterable[float], values: Iterable[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted by step; a step logged twice (a resumed run re-logging) keeps its last value."""
+    by_step: dict[float, float] = {}
+    for s, v in zip(steps, values):
+        by_step[float(s)] = float(v)
+    order = sorted(by_step)
+    return np.asarray(order, dtype=float), np.asarray([by_step[s] for s in order], dtype=float)
+
+
+def read_scalars(run_dir: str | Path, tags: Sequence[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The ``tags`` scalars of one run folder: TensorBoard event files first, else TorchRL CSV files.
+
+    Every event file below ``run_dir`` (except inside nested run folders) is read; several files
+    (a resumed run appends a new one) are merged by step.
+    """
+    run_dir = Path(run_dir)
+    raw: dict[str, tuple[list, list]] = {t: ([], []) for t in tags}
+    event_dirs = sorted({p.parent for p in run_dir.rglob("events.out.tfevents.*") if _owner(p, run_dir)})
+    if event_dirs:
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+        for d in event_dirs:
+            for f in sorted(d.glob("events.out.tfevents.*"), key=lambda p: (p.stat().st_mtime, p.name)):
+                # One accumulator per file, in write order: a resumed run's new file wins on shared steps.
+                acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
+                acc.Reload()
+                have = set(acc.Tags().get("scalars", []))
+                for t in tags:
+                    if t in have:
+                        for ev in acc.Scalars(t):
+                            raw[t][0].append(ev.step)
+                            raw[t][1].append(ev.value)
+    else:
+        for t in tags:
+            for f in sorted(run_dir.rglob(f"scalars/{t}.csv")):
+                if not _owner(f, run_dir):
+                    continue
+                with open(f, newline="") as fh:
+                    for row in csv.reader(fh):
+                        if len(row) == 2:
+                            raw[t][0].append(float(row[0]))
+                            raw[t][1].append(float(row[1]))
+    return {t: _dedupe_steps(*raw[t]) for t in tags if raw[t][0]}
+
+
+def _owner(path: Path, run_dir: Path) -> bool:
+    """True when the nearest run folder (``.hydra/config.yaml``) above ``path`` is ``run_dir``."""
+    for parent in path.parents:
+        if parent == run_dir:
+            return True
+        if (parent / ".hydra" / "config.yaml").is_file():
+            return False
+    return False
+
+
+def load_run(
+    run_dir: str | Path,
+    *,
+    group_by: Sequence[str] = (),
+    env_by: Sequence[str] = (),
+    tags: Sequence[str] = (EVAL_TAG, KL_TAG, BETA_TAG),
+) -> Run:
+    """One run folder: its labels from ``.hydra/config.yaml`` and its ``tags`` curves."""
+    from omegaconf import OmegaConf
+
+    run_dir = Path(run_dir)
+    cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
+    env, algorithm, seed = _labels(cfg, group_by, env_by)
+    return Run(env, algorithm, seed, _display_path(run_dir), read_scalars(run_dir, tags))
+
+
+def _display_path(path: Path) -> str:
+    path = path.resolve()
+    try:
+        return str(path.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def discover_runs(
+    paths: Sequence[str | Path],
+    *,
+    metric: str = EVAL_TAG,
+    group_by: Sequence[str] = (),
+    env_by: Sequence[str] = (),
+    keep_duplicates: bool = False,
+    log=print,
+) -> list[Run]:
+    """Every run folder under ``paths`` (recursively) that logged ``metric``.
+
+    Folders with a config but no ``metric`` scalars (a resumed run's new Hydra folder: its events
+    go to the original folder; a run stopped before its first evaluation) are skipped with a note.
+    Runs sharing env, algorithm and seed are reduced to one (see ``dedupe_runs``) unless
+    ``keep_duplicates``.
+    """
+    tags = list(dict.fromkeys([metric, KL_TAG, BETA_TAG]))
+    dirs: set[Path] = set()
+    for p in paths:
+        p = Path(p)
+        if not p.exists():
+            raise FileNotFoundError(f"no such run or sweep folder: {p}")
+        if (p / ".hydra" / "config.yaml").is_file():
+            dirs.add(p.resolve())
+        for cfg_file in p.rglob(".hydra/config.yaml"):
+            dirs.add(cfg_file.parent.parent.resolve())
+    runs = []
+    for d in sorted(dirs):
+        run = load_run(d, group_by=group_by, env_by=env_by, tags=tags)
+        if metric not in run.curves:
+            log(f"skipped {run.run_dir}: no '{metric}' scalars")
+            continue
+        runs.append(run)
+    if not keep_duplicates:
+        runs = dedupe_runs(runs, metric=metric, log=log)
+    return runs
+
+
+def dedupe_runs(runs: Sequence[Run], *, metric: str = EVAL_TAG, log=print) -> list[Run]:
+    """One run per (env, algorithm, seed): the one that reached the most env frames (then the most
+    evaluations, then the last folder name, i.e. the latest Hydra timestamp)."""
+    best: dict[tuple, Run] = {}
+    for run in runs:
+        other = best.get(run.key)
+        if other is None or _rank(run, metric) > _rank(other, metric):
+            if other is not None:
+                log(f"duplicate {run.key}: using {run.run_dir}, ignoring {other.run_dir}")
+            best[run.key] = run
+        else:
+            log(f"duplicate {run.key}: using {other.run_dir}, ignoring {run.run_dir}")
+    return sorted(best.values(), key=lambda r: r.key)
+
+
+def _rank(run: Run, metric: str):
+    steps = run.curves[metric][0]
+    return (steps[-1] if len(steps) else -1, len(steps), run.run_dir)
+
+
+# --------------------------------------------------------------------------------------------- statistics
+def final_returns(runs: Sequence[Run], *, metric: str = EVAL_TAG, last_k: int = 5) -> np.ndarray:
+    """Per run, the mean of its last ``last_k`` logged ``metric`` values (fewer if it has fewer)."""
+    return np.asarray([float(np.mean(r.curves[metric][1][-last_k:])) for r in runs])
+
+
+def iqm_with_ci(scores: np.ndarray, *, reps: int = 50_000, seed: int = 0, ci: float = 0.95) -> tuple[float, float, float]:
+    """Interquartile mean of ``scores`` (one per seed) and its stratified-bootstrap percentile CI,
+    with rliable (``get_interval_estimates`` + ``metrics.aggregate_iqm``, i.e. scipy's
+    ``trim_mean(..., 0.25)``: floor(n/4) scores cut at each end, so with < 4 seeds the IQM is the mean).
+    """
+    from rliable import library as rly
+    from rliable import metrics
+
+    scores = np.asarray(scores, dtype=float).reshape(-1, 1)  # (num_runs, num_tasks=1)
+    if len(scores) < 2:
+        value = float(scores[0, 0]) if len(scores) else math.nan
+        return value, math.nan, math.nan
+    # rliable 1.2.0's StratifiedBootstrap draws its indices from the global np.random (its
+    # random_state argument only reaches arch, which does not draw them): seed and restore it.
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        point, interval = rly.get_interval_estimates(
+            {"x": scores},
+            lambda x: np.array([metrics.aggregate_iqm(x)]),
+            reps=reps,
+            confidence_interval_size=ci,
+        )
+    finally:
+        np.random.set_state(state)
+    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+
+
+@dataclass
+class GroupSummary:
+    env: str
+    algorithm: str
+    seeds: list[int]
+    finals: np.ndarray
+    mean: float
+    std: float
+    iqm: float
+    ci_low: float
+    ci_high: float
+    frames: tuple[float, float]          # (min, max) last logged step across seeds
+    kl: float | None = None               # mean over seeds of the run-mean of train/kl
+    beta: float | None = None             # same for train/beta
+
+    @property
+    def n(self) -> int:
+        return len(self.seeds)
+
+
+def group_runs(runs: Sequence[Run]) -> dict[tuple[str, str], list[Run]]:
+    groups: dict[tuple[str, str], list[Run]] = defaultdict(list)
+    for run in sorted(runs, key=lambda r: r.key):
+        groups[(run.env, run.algorithm)].append(run)
+    return dict(sorted(groups.items()))
+
+
+def _run_mean(runs: Sequence[Run], tag: str) -> float | None:
+    values = [float(np.mean(r.curves[tag][1])) for r in runs if tag in r.curves and len(r.curves[tag][1])]
+    return float(np.mean(values)) if values else None
+
+
+def summarize(
+    runs: Sequence[Run], *, metric: str = EVAL_TAG, last_k: int = 5, reps: int = 50_000, seed: int = 0
+) -> list[GroupSummary]:
+    """One ``GroupSummary`` per (env, algorithm), sorted."""
+    out = []
+    for (env, algorithm), group in group_runs(runs).items():
+        finals = final_returns(group, metric=metric, last_k=last_k)
+        iqm, lo, hi = iqm_with_ci(finals, reps=reps, seed=seed)
+        last = [r.curves[metric][0][-1] for r in group]
+        out.append(
+            GroupSummary(
+                env, algorithm, [r.seed for r in group], finals,
+                mean=float(np.mean(finals)),
+                std=float(np.std(finals, ddof=1)) if len(finals) > 1 else math.nan,
+                iqm=iqm, ci_low=lo, ci_high=hi,
+                frames=(float(min(last)), float(max(last))),
+                kl=_run_mean(group, KL_TAG), beta=_run_mean(group, BETA_TAG),
+            )
+        )
+    return out
+
+
+def mean_curve(runs: Sequence[Run], *, metric: str = EVAL_TAG, ci: float = 0.95):
+    """Seeds interpolated onto a common step grid; return (grid, mean, low, high).
+
+    The grid is the union of the seeds' logged steps within the range every seed covers (no
+    extrapolation); the band is the Student-t confidence interval of the mean across seeds
+    (scipy.stats.t), none for a single seed.
+    """
+    from scipy import stats
+
+    curves = [r.curves[metric] for r in runs]
+    start = max(s[0] for s, _ in curves)
+    stop = min(s[-1] for s, _ in curves)
+    grid = np.unique(np.concatenate([s for s, _ in curves]))
+    grid = grid[(grid >= start) & (grid <= stop)]
+    ys = np.stack([np.interp(grid, s, v) for s, v in curves])
+    mean = ys.mean(0)
+    n = len(ys)
+    if n < 2:
+        return grid, mean, mean.copy(), mean.copy()
+    half = stats.t.ppf(0.5 + ci / 2, n - 1) * ys.std(0, ddof=1) / math.sqrt(n)
+    return grid, mean, mean - half, mean + half
+
+
+# --------------------------------------------------------------------------------------------- outputs
+def _num(x: float | None, digits: int = 1) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "–"
+    return f"{x:.{digits}f}"
+
+
+def _frames(fr: tuple[float, float]) -> str:
+    lo, hi = (int(round(v)) for v in fr)
+    return f"{lo:,}" if lo == hi else f"{lo:,}–{hi:,}"
+
+
+def markdown_table(summaries: Sequence[GroupSummary], *, last_k: int = 5, metric: str = EVAL_TAG) -> str:
+    """The results table (GitHub markdown). KL / β columns only when some group logged them."""
+    show_kl = any(s.kl is not None for s in summaries)
+    show_beta = any(s.beta is not None for s in summaries)
+    head = ["env", "algorithm", "seeds", "env frames", f"final {metric} (mean ± std)", "IQM [95% CI]"]
+    if show_kl:
+        head.append("mean KL")
+    if show_beta:
+        head.append("mean β")
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["---:"] * (len(head) - 2)) + "|"]
+    for s in summaries:
+        row = [
+            s.env, s.algorithm, str(s.n), _frames(s.frames),
+            f"{_num(s.mean)} ± {_num(s.std)}",
+            f"{_num(s.iqm)} [{_num(s.ci_low)}, {_num(s.ci_high)}]",
+        ]
+        if show_kl:
+            row.append(_num(s.kl, 4))
+        if show_beta:
+            row.append(_num(s.beta, 4))
+        lines.append("| " + " | ".join(row) + " |")
+    note = (
+        f"\nFinal return: mean of the last {last_k} evaluations of each seed. mean ± std across seeds "
+        "(std with ddof=1); IQM = 25 % trimmed mean across seeds with a 95 % stratified-bootstrap "
+        "percentile CI (rliable). env frames: last logged step (min–max across seeds)."
+    )
+    if show_kl:
+        note += " mean KL / β: mean over each run's logged train/kl / train/beta, averaged across seeds."
+    return "\n".join(lines) + "\n" + note + "\n"
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.-]+", "_", text).strip("_")
+
+
+def plot_curves(
+    runs: Sequence[Run], out_dir: str | Path, *, metric: str = EVAL_TAG, prefix: str = "curves", ylabel: str | None = None
+) -> list[Path]:
+    """One PNG per env: per algorithm the mean across seeds and its 95 % CI band vs env frames."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    by_env: dict[str, dict[str, list[Run]]] = defaultdict(dict)
+    for (env, algorithm), group in group_runs([r for r in runs if metric in r.curves]).items():
+        by_env[env][algorithm] = group
+    written = []
+    for env, algos in sorted(by_env.items()):
+        fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+        for algorithm, group in algos.items():
+            grid, mean, lo, hi = mean_curve(group, metric=metric)
+            (line,) = ax.plot(grid, mean, label=f"{algorithm} (n={len(group)})")
+            if len(group) > 1:
+                ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
+        ax.set_title(f"{env}: mean and 95% CI across seeds")
+        ax.set_xlabel("env frames")
+        ax.set_ylabel(ylabel or metric)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+        fig.tight_layout()
+        path = out_dir / f"{prefix}_{_slug(env)}.png"
+        fig.savefig(path)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def write_curves_csv(runs: Sequence[Run], path: str | Path) -> Path:
+    """Every run's raw curves, one row per (run, tag, step): env, algorithm, seed, run_dir, tag, step, value."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for run in sorted(runs, key=lambda r: r.key):
+            for tag, (steps, values) in sorted(run.curves.items()):
+                for s, v in zip(steps, values):
+                    step = int(s) if float(s).is_integer() else repr(float(s))
+                    w.writerow([run.env, run.algorithm, run.seed, run.run_dir, tag, step, repr(float(v))])
+    return path
+
+
+def read_curves_csv(path: str | Path) -> list[Run]:
+    """The runs of a CSV written by ``write_curves_csv`` (or by anyone, with the same columns)."""
+    raw: dict[tuple, dict[str, tuple[list, list]]] = defaultdict(lambda: defaultdict(lambda: ([], [])))
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        missing = set(CSV_COLUMNS) - set(reader.fieldnames or ())
+        if missing:
+            raise ValueError(f"{path}: missing columns {sorted(missing)}")
+        for row in reader:
+            key = (row["env"], row["algorithm"], int(row["seed"]), row["run_dir"])
+            steps, values = raw[key][row["tag"]]
+            steps.append(float(row["step"]))
+            values.append(float(row["value"]))
+    return [
+        Run(env, algo, seed, run_dir, {t: _dedupe_steps(*sv) for t, sv in tags.items()})
+        for (env, algo, seed, run_dir), tags in sorted(raw.items())
+    ]
+
+
+def write_results(
+    runs: Sequence[Run],
+    out_dir: str | Path,
+    *,
+    metric: str = EVAL_TAG,
+    last_k: int = 5,
+    reps: int = 50_000,
+    seed: int = 0,
+    write_csv: bool = True,
+) -> dict[str, object]:
+    """Write ``results.md`` (table), ``summary.csv`` (its numbers), ``curves.csv`` (raw curves, unless
+    ``write_csv`` is false) and ``curves_<env>.png`` / ``kl_<env>.png`` into ``out_dir``."""
+    runs = [r for r in runs if metric in r.curves]
+    if not runs:
+        raise ValueError(f"no run has '{metric}' scalars")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summaries = summarize(runs, metric=metric, last_k=last_k, reps=reps, seed=seed)
+    table = markdown_table(summaries, last_k=last_k, metric=metric)
+    (out_dir / "results.md").write_text(table)
+    with open(out_dir / "summary.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["env", "algorithm", "seeds", "n", "frames_min", "frames_max", "finals", "mean", "std",
+                    "iqm", "iqm_ci_low", "iqm_ci_high", "mean_kl", "mean_beta"])
+        for s in summaries:
+            w.writerow([s.env, s.algorithm, " ".join(map(str, s.seeds)), s.n, int(s.frames[0]), int(s.frames[1]),
+                        " ".join(repr(float(x)) for x in s.finals), s.mean, s.std, s.iqm, s.ci_low, s.ci_high,
+                        "" if s.kl is None else s.kl, "" if s.beta is None else s.beta])
+    pngs = plot_curves(runs, out_dir, metric=metric, prefix="curves", ylabel="evaluation return" if metric == EVAL_TAG else metric)
+    if any(KL_TAG in r.curves for r in runs):
+        pngs += plot_curves(runs, out_dir, metric=KL_TAG, prefix="kl", ylabel="KL(π ‖ prior) (train/kl)")
+    csv_path = write_curves_csv(runs, out_dir / "curves.csv") if write_csv else None
+    return {"table": table, "summaries": summaries, "pngs": pngs, "csv": csv_path}
