@@ -77,17 +77,16 @@ def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, e
     probe.close()
     total = warmup + frames
     overrides = [
-        f"loss@loss={loss}", "loss.prior_update=soft", "loss.beta=0.01", "loss.loss_function=l2",
+        f"loss={loss}",
         f"networks.policy_network.in_features={obs}", f"networks.policy_network.out_features={2 * act}",
         "networks.policy_network.num_cells=[256,256]", f"networks.qvalue_network.in_features={obs + act}",
         "networks.qvalue_network.num_cells=[256,256]", f"training_env.create_env_fn.base_env.env_name={env}",
         "transform0.max_steps=1000", f"collector.total_frames={total}", f"collector.frames_per_batch={batch}",
         f"collector.init_random_frames={warmup}", f"replay_buffer.storage.max_size={total}",
-        "replay_buffer.batch_size=256", f"trainer.optim_steps_per_batch={batch}", "logger=null",
-        "trainer.logger=null",
+        "replay_buffer.batch_size=256", f"trainer.optim_steps_per_batch={batch}",
     ]
-    if loss == "sac":
-        overrides = [o for o in overrides if not o.startswith(("loss.prior_update", "loss.beta"))]
+    if loss == "csac":
+        overrides += ["loss.beta=0.01", "loss.prior_update=soft"]
     with tempfile.TemporaryDirectory() as tmp:
         os.chdir(tmp)
         with initialize_config_dir(str(ROOT / "tests" / "configs"), version_base="1.3"):

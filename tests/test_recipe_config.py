@@ -135,7 +135,9 @@ def test_torchrl_sac_trainer_trains_csac_by_switching_the_loss(tmp_path, monkeyp
 
     monkeypatch.chdir(tmp_path)
     with initialize_config_dir(str(ROOT / "tests" / "configs"), version_base="1.3"):
-        cfg = hydra_compose("torchrl_sac_trainer")
+        cfg = hydra_compose(
+            "torchrl_sac_trainer", overrides=["loss.beta=0.05", "loss.prior_update=hard", "loss.prior_period=10"]
+        )
     trainer = instantiate_trainer(cfg)
     try:
         loss = trainer.loss_module

@@ -180,6 +180,7 @@ SCHEMA: dict[str, Any] = {
         "eps": number(0.0, lo_open=True),
         "weight_decay": number(0.0),
         "clip_grad_norm": optional(number(0.0, lo_open=True)),
+        "fused": boolean,
     },
     "network": {
         "hidden_sizes": _hidden_sizes,

@@ -71,9 +71,7 @@ training_env:
 loss:
   actor_network: ${models.policy_model}
   qvalue_network: ${models.qvalue_model}
-  beta: 0.05
-  prior_update: hard
-  prior_period: 10
+  loss_function: l2
   gamma: 0.99
 
 target_net_updater:
