@@ -260,3 +260,19 @@ def test_command_line_runs_and_from_csv(five_seeds, tmp_path, capsys):
     assert "no such run" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main([str(five_seeds), "--from-csv", str(out / "curves.csv")])
+
+
+def test_resumed_run_appends_a_second_event_file(tmp_path):
+    """A resumed run writes a new event file in the same folder; re-logged steps keep the new value."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    run = make_run(tmp_path / "r", seed=0, returns=[1, 2, 3], steps=[10_000, 20_000, 30_000])
+    (exp,) = (run / "tb").iterdir()
+    writer = SummaryWriter(log_dir=str(exp))
+    for step, value in [(30_000, 33.0), (40_000, 4.0)]:
+        writer.add_scalar("eval/return", value, global_step=step)
+    writer.close()
+    assert len(list(exp.glob("events.out.tfevents.*"))) == 2
+    steps, values = R.load_run(run).curves["eval/return"]
+    np.testing.assert_array_equal(steps, [10_000, 20_000, 30_000, 40_000])
+    np.testing.assert_array_equal(values, [1, 2, 33, 4])
