@@ -232,6 +232,8 @@ def test_outputs_pngs_and_csv_round_trip(five_seeds, tmp_path):
     assert (out2 / "results.md").read_text() == table
     assert (out2 / "curves.csv").read_text() == (out / "curves.csv").read_text()
     assert sorted(p.name for p in res2["pngs"]) == names
+    for name in names:  # the same plots, byte for byte
+        assert (out2 / name).read_bytes() == (out / name).read_bytes(), name
     summary = list(csv.DictReader(open(out / "summary.csv")))
     assert [float(s["iqm"]) for s in summary if s["algorithm"] == "csac" and s["env"] == "HalfCheetah-v4"] == [3.0]
 
