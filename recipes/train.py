@@ -158,7 +158,8 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                 if batch is None:
                     break
                 batch = batch.reshape(-1)
-                replay_buffer.extend(batch)
+                # The loss recomputes the policy's loc/scale: the buffer keeps transitions only.
+                replay_buffer.extend(batch.exclude("loc", "scale", "param", "collector"))
                 frames += batch.numel()
                 run_state["frames"] = frames
                 done = batch["next", "done"].squeeze(-1)

@@ -157,3 +157,17 @@ def test_two_job_sweep(tmp_path):
     assert len(jobs) == 2, list(sweep.iterdir())
     assert proc.stdout.count("finished: 400 frames") == 2
     assert csv_scalar(jobs[0], "loss/loss_qvalue") != csv_scalar(jobs[1], "loss/loss_qvalue")
+
+
+@pytest.mark.timeout(300)
+def test_resume_restores_the_replay_buffer_when_saved(tmp_path):
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    first = tmp_path / "first"
+    run_train(first, *TINY, "checkpoint.include_replay_buffer=true", "eval=none")
+    run_train(tmp_path / "second", f"resume={first / 'checkpoints'}", "total_frames=500")
+    ckpt = resolve_checkpoint_path(first / "checkpoints")
+    (component,) = ckpt.glob("components/*-replay_buffer")
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(10000))
+    buffer.load(component)
+    assert len(buffer) == 500  # 400 restored + 100 collected after the resume
