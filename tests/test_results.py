@@ -36,6 +36,9 @@ logger:
   subdir: {subdir}
   exp_name: ${{loss.name}}_${{env.task}}-${{env.version}}_seed${{seed}}
   every_frames: 1000
+eval:
+  every_frames: 10000
+  episodes: 5
 seed: {seed}
 total_frames: 60000
 """
@@ -224,6 +227,10 @@ def test_outputs_pngs_and_csv_round_trip(five_seeds, tmp_path):
     assert len([r for r in rows if r["tag"] == "eval/return"]) == 9 * len(STEPS)
     assert {r["run_dir"] for r in rows} == {r.run_dir for r in runs}
     table = (out / "results.md").read_text()
+    assert ("Protocol (from the runs' configs): 5 deterministic evaluation episodes every 10000 env frames "
+            "and at the end; total_frames 60000; max_episode_steps 1000; seeds 0-4.") in table
+    meta = list(csv.DictReader(open(out / "runs.csv")))
+    assert len(meta) == 9 and {m["loss.prior_update"] for m in meta} == {"soft"}
     # Regenerating from the CSV alone gives the same table.
     again = R.read_curves_csv(out / "curves.csv")
     assert sorted(r.key for r in again) == sorted(r.key for r in runs)

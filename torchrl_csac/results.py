@@ -30,7 +30,7 @@ import numpy as np
 
 __all__ = [
     "EVAL_TAG", "KL_TAG", "BETA_TAG", "Run", "GroupSummary",
-    "discover_runs", "load_run", "read_scalars", "dedupe_runs",
+    "discover_runs", "load_run", "read_scalars", "dedupe_runs", "protocol_line", "write_runs_csv",
     "final_returns", "summarize", "iqm_with_ci", "mean_curve",
     "markdown_table", "plot_curves", "write_curves_csv", "read_curves_csv", "write_results",
 ]
@@ -39,6 +39,13 @@ EVAL_TAG = "eval/return"   # mean return of the deterministic evaluation episode
 KL_TAG = "train/kl"        # CSACLoss's KL(pi || prior), mean over the logged updates
 BETA_TAG = "train/beta"    # CSACLoss's KL weight (changes when loss.target_kl is set)
 CSV_COLUMNS = ("env", "algorithm", "seed", "run_dir", "tag", "step", "value")
+RUN_COLUMNS = ("env", "algorithm", "seed", "run_dir")
+# Config fields saved per run in runs.csv and summarised in the table's protocol line.
+META_FIELDS = (
+    "total_frames", "eval.every_frames", "eval.episodes", "env.max_episode_steps",
+    "collector.init_random_frames", "collector.utd_ratio", "replay_buffer.batch_size",
+    "loss.beta", "loss.target_kl", "loss.prior_update", "loss.prior_tau", "loss.prior_period",
+)
 
 
 @dataclass
@@ -48,6 +55,7 @@ class Run:
     seed: int
     run_dir: str
     curves: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # tag -> (steps, values)
+    meta: dict[str, str] = field(default_factory=dict)  # protocol fields of the config (META_FIELDS)
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -149,7 +157,8 @@ def load_run(
     run_dir = Path(run_dir)
     cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
     env, algorithm, seed = _labels(cfg, group_by, env_by)
-    return Run(env, algorithm, seed, _display_path(run_dir), read_scalars(run_dir, tags))
+    meta = {k: _fmt_value(v) for k in META_FIELDS if (v := _select(cfg, k)) is not None}
+    return Run(env, algorithm, seed, _display_path(run_dir), read_scalars(run_dir, tags), meta)
 
 
 def _display_path(path: Path) -> str:
@@ -426,8 +435,20 @@ def write_curves_csv(runs: Sequence[Run], path: str | Path) -> Path:
     return path
 
 
+def write_runs_csv(runs: Sequence[Run], path: str | Path) -> Path:
+    """One row per run: env, algorithm, seed, run_dir and its config's ``META_FIELDS``."""
+    path = Path(path)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(RUN_COLUMNS + META_FIELDS)
+        for run in sorted(runs, key=lambda r: r.key):
+            w.writerow([run.env, run.algorithm, run.seed, run.run_dir] + [run.meta.get(k, "") for k in META_FIELDS])
+    return path
+
+
 def read_curves_csv(path: str | Path) -> list[Run]:
-    """The runs of a CSV written by ``write_curves_csv`` (or by anyone, with the same columns)."""
+    """The runs of a CSV written by ``write_curves_csv`` (or by anyone, with the same columns); their
+    ``meta`` from the ``runs.csv`` beside it, when there is one."""
     raw: dict[tuple, dict[str, tuple[list, list]]] = defaultdict(lambda: defaultdict(lambda: ([], [])))
     with open(path, newline="") as fh:
         reader = csv.DictReader(fh)
@@ -439,10 +460,45 @@ def read_curves_csv(path: str | Path) -> list[Run]:
             steps, values = raw[key][row["tag"]]
             steps.append(float(row["step"]))
             values.append(float(row["value"]))
+    meta: dict[tuple, dict[str, str]] = {}
+    runs_csv = Path(path).with_name("runs.csv")
+    if runs_csv.is_file():
+        with open(runs_csv, newline="") as fh:
+            for row in csv.DictReader(fh):
+                key = (row["env"], row["algorithm"], int(row["seed"]), row["run_dir"])
+                meta[key] = {k: row[k] for k in META_FIELDS if row.get(k)}
     return [
-        Run(env, algo, seed, run_dir, {t: _dedupe_steps(*sv) for t, sv in tags.items()})
+        Run(env, algo, seed, run_dir, {t: _dedupe_steps(*sv) for t, sv in tags.items()},
+            dict(meta.get((env, algo, seed, run_dir), {})))
         for (env, algo, seed, run_dir), tags in sorted(raw.items())
     ]
+
+
+def protocol_line(runs: Sequence[Run]) -> str:
+    """What the runs' configs say about the protocol, e.g. "5 deterministic evaluation episodes
+    every 10000 env frames; total_frames 100000; seeds 0-4". Mixed values are listed."""
+    def values(key):
+        return sorted({r.meta[key] for r in runs if key in r.meta}, key=_natural)
+
+    parts = []
+    episodes, every = values("eval.episodes"), values("eval.every_frames")
+    if episodes and every:
+        parts.append(f"{'/'.join(episodes)} deterministic evaluation episodes every {'/'.join(every)} env frames "
+                     "and at the end")
+    for key in ("total_frames", "env.max_episode_steps", "collector.init_random_frames", "collector.utd_ratio"):
+        if values(key):
+            parts.append(f"{key.split('.')[-1]} {'/'.join(values(key))}")
+    seeds = sorted({r.seed for r in runs})
+    parts.append("seeds " + (f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) and len(seeds) > 2
+                             else ", ".join(map(str, seeds))))
+    return "Protocol (from the runs' configs): " + "; ".join(parts) + "."
+
+
+def _natural(text: str):
+    try:
+        return (0, float(text), text)
+    except ValueError:
+        return (1, 0.0, text)
 
 
 def write_results(
@@ -455,8 +511,9 @@ def write_results(
     seed: int = 0,
     write_csv: bool = True,
 ) -> dict[str, object]:
-    """Write ``results.md`` (table), ``summary.csv`` (its numbers), ``curves.csv`` (raw curves, unless
-    ``write_csv`` is false) and ``curves_<env>.png`` / ``kl_<env>.png`` into ``out_dir``."""
+    """Write ``results.md`` (table), ``summary.csv`` (its numbers), ``curves.csv`` (raw curves) and
+    ``runs.csv`` (each run's protocol fields), both unless ``write_csv`` is false, and
+    ``curves_<env>.png`` / ``kl_<env>.png`` into ``out_dir``."""
     runs = [r for r in runs if metric in r.curves]
     if not runs:
         raise ValueError(f"no run has '{metric}' scalars")
@@ -464,6 +521,8 @@ def write_results(
     out_dir.mkdir(parents=True, exist_ok=True)
     summaries = summarize(runs, metric=metric, last_k=last_k, reps=reps, seed=seed)
     table = markdown_table(summaries, last_k=last_k, metric=metric)
+    if any(r.meta for r in runs):
+        table += "\n" + protocol_line(runs) + "\n"
     (out_dir / "results.md").write_text(table)
     with open(out_dir / "summary.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -476,5 +535,8 @@ def write_results(
     pngs = plot_curves(runs, out_dir, metric=metric, prefix="curves", ylabel="evaluation return" if metric == EVAL_TAG else metric)
     if any(KL_TAG in r.curves for r in runs):
         pngs += plot_curves(runs, out_dir, metric=KL_TAG, prefix="kl", ylabel="KL(π ‖ prior) (train/kl)")
-    csv_path = write_curves_csv(runs, out_dir / "curves.csv") if write_csv else None
+    csv_path = None
+    if write_csv:
+        csv_path = write_curves_csv(runs, out_dir / "curves.csv")
+        write_runs_csv(runs, out_dir / "runs.csv")
     return {"table": table, "summaries": summaries, "pngs": pngs, "csv": csv_path}
