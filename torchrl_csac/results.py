@@ -111,7 +111,7 @@ def read_scalars(run_dir: str | Path, tags: Sequence[str]) -> dict[str, tuple[np
         from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
         for d in event_dirs:
-            for f in sorted(d.glob("events.out.tfevents.*"), key=lambda p: (p.stat().st_mtime, p.name)):
+            for f in sorted(d.glob("events.out.tfevents.*"), key=_written_at):
                 # One accumulator per file, in write order: a resumed run's new file wins on shared steps.
                 acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
                 acc.Reload()
@@ -132,6 +132,16 @@ def read_scalars(run_dir: str | Path, tags: Sequence[str]) -> dict[str, tuple[np
                             raw[t][0].append(float(row[0]))
                             raw[t][1].append(float(row[1]))
     return {t: _dedupe_steps(*raw[t]) for t in tags if raw[t][0]}
+
+
+def _written_at(path: Path):
+    """Order of event files: the creation time in their name (events.out.tfevents.<time>.<host>...),
+    which survives copying, then the modification time."""
+    try:
+        created = float(path.name.split(".")[3])
+    except (IndexError, ValueError):
+        created = math.inf
+    return created, path.stat().st_mtime, path.name
 
 
 def _owner(path: Path, run_dir: Path) -> bool:
