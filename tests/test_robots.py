@@ -16,6 +16,7 @@ from torchrl_csac.robots import (
     QUADX_INFO,
     InfoFlagReader,
     episode_metrics,
+    merge_episode_metrics,
     make_pandareach_env,
     make_quadx_waypoints_env,
 )
@@ -60,6 +61,12 @@ def test_episode_metrics_reads_last_steps():
     assert episode_metrics(data[:1]) == {}  # no episode finished
     assert episode_metrics(TensorDict({"next": {"done": done}}, [5])) == {}  # e.g. MuJoCo data
     assert set(METRICS.values()) == set(PANDA_INFO) | set(QUADX_INFO)
+
+
+def test_merge_episode_metrics_weights_by_episodes():
+    parts = [{"success_rate": 1.0, "episodes": 1.0}, {}, {"success_rate": 0.25, "episodes": 3.0}]
+    assert merge_episode_metrics(parts) == {"success_rate": 0.4375, "episodes": 4.0}
+    assert merge_episode_metrics([{}, {}]) == {}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -116,6 +116,7 @@ class SharedFrameCounter:
         self._fd = os.open(path, os.O_RDWR)
         self._tensor = torch.from_file(path, shared=True, size=1, dtype=torch.int64)
         self._finalizer = None
+        weakref.finalize(self, os.close, self._fd)
 
     def _locked(self):
         return _FileLock(self._fd)
@@ -181,10 +182,11 @@ def make_frame_counter(initial: int = 0) -> SharedFrameCounter:
 def mujoco_models(env: EnvBase) -> list:
     """The live ``mujoco.MjModel`` objects behind a TorchRL env, in batch order.
 
-    Supports ``GymEnv``/``GymWrapper`` around a gymnasium MuJoCo env (``env._env.unwrapped.model``),
-    gymnasium's ``SyncVectorEnv`` behind ``GymEnv(num_envs=n)``, ``SerialEnv`` of those, and any
-    ``TransformedEnv`` above them. ``ParallelEnv`` keeps its envs in other processes: put the
-    transform inside each worker's env instead.
+    Supports ``GymEnv``/``GymWrapper`` around a gymnasium MuJoCo env (``env._env.unwrapped.model``)
+    or around a gymnasium ``SyncVectorEnv``, ``SerialEnv`` of those, and any ``TransformedEnv``
+    above them. ``ParallelEnv`` and gymnasium's ``AsyncVectorEnv`` (what ``GymEnv(num_envs=n)``
+    builds) keep their envs in other processes: use ``SerialEnv``, or put the transform inside
+    each worker's env.
     """
     while isinstance(env, TransformedEnv):
         env = env.base_env
@@ -202,7 +204,10 @@ def mujoco_models(env: EnvBase) -> list:
     candidates = [e.unwrapped for e in subs] if subs is not None else [unwrapped]
     models = [getattr(e, "model", None) for e in candidates]
     if any(m is None or not hasattr(m, "geom_friction") for m in models):
-        raise TypeError(f"{gym_env} is not a gymnasium MuJoCo env (no model.geom_friction)")
+        raise TypeError(
+            f"{gym_env} has no MuJoCo model in this process (not a gymnasium MuJoCo env, or an "
+            "AsyncVectorEnv whose envs live in subprocesses)"
+        )
     return models
 
 

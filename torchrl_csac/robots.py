@@ -67,6 +67,7 @@ __all__ = [
     "make_pandareach_env",
     "make_quadx_waypoints_env",
     "episode_metrics",
+    "merge_episode_metrics",
     "PANDA_INFO",
     "QUADX_INFO",
     "METRICS",
@@ -355,4 +356,21 @@ def episode_metrics(data: TensorDictBase, metrics: Mapping[str, str] | None = No
         return {}
     out = {name: nxt.get(key)[done].float().mean().item() for name, key in present.items()}
     out["episodes"] = float(n)
+    return out
+
+
+def merge_episode_metrics(parts: list[Mapping[str, float]]) -> dict[str, float]:
+    """Combine :func:`episode_metrics` results of several batches (or of several evaluation
+    episodes), weighting each by its ``"episodes"`` count; ``{}`` if none has an episode."""
+    parts = [p for p in parts if p and p.get("episodes", 0) > 0]
+    if not parts:
+        return {}
+    total = sum(p["episodes"] for p in parts)
+    names = {k for p in parts for k in p if k != "episodes"}
+    out = {}
+    for name in sorted(names):
+        having = [p for p in parts if name in p]
+        weight = sum(p["episodes"] for p in having)
+        out[name] = sum(p[name] * p["episodes"] for p in having) / weight
+    out["episodes"] = float(total)
     return out
