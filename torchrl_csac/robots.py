@@ -44,6 +44,7 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
+import gymnasium
 import numpy as np
 import torch
 from tensordict import TensorDictBase
@@ -64,6 +65,7 @@ from torchrl.envs.libs.gym import GymEnv, GymWrapper, set_gym_backend
 
 __all__ = [
     "InfoFlagReader",
+    "QuietReset",
     "make_pandareach_env",
     "make_quadx_waypoints_env",
     "episode_metrics",
@@ -241,22 +243,16 @@ def _c_fflush() -> None:
         pass
 
 
-def _quiet_wrapper_cls():
-    import gymnasium
+class QuietReset(gymnasium.Wrapper):
+    """Silences stdout during ``reset``: PyFlyt rebuilds its PyBullet client there, which prints
+    from C (``argv[0]=``) and from Python (a cursor-up escape sequence)."""
 
-    class QuietReset(gymnasium.Wrapper):
-        """Silences PyBullet's C-level stdout prints during ``reset`` (PyFlyt reconnects there)."""
-
-        def reset(self, **kwargs):
-            with _stdout_fd_silenced():
-                return self.env.reset(**kwargs)
-
-    return QuietReset
+    def reset(self, **kwargs):
+        with _stdout_fd_silenced():
+            return self.env.reset(**kwargs)
 
 
 def _quadx_base(context_length: int, quiet: bool, device: str, gym_kwargs: dict) -> EnvBase:
-    import gymnasium
-
     with _stdout_fd_silenced(quiet):
         import PyFlyt.gym_envs  # noqa: F401  (registers the PyFlyt/* ids)
         from PyFlyt.gym_envs import FlattenWaypointEnv
@@ -268,7 +264,7 @@ def _quadx_base(context_length: int, quiet: bool, device: str, gym_kwargs: dict)
     # target deltas (zero-padded) after the attitude vector.
     gym_env = FlattenWaypointEnv(raw, context_length=int(context_length))
     if quiet:
-        gym_env = _quiet_wrapper_cls()(gym_env)
+        gym_env = QuietReset(gym_env)
     with set_gym_backend("gymnasium"):
         env = GymWrapper(gym_env, device=device)
     env.set_info_dict_reader(InfoFlagReader(QUADX_INFO, env.batch_size))
