@@ -153,6 +153,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--no-compile", action="store_true", help="skip the torch.compile rows")
     parser.add_argument("--no-trainer", action="store_true", help="skip the SACTrainer rows")
+    parser.add_argument("--repeats", type=int, default=2, help="rounds over all rows (best is reported)")
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
@@ -169,29 +170,39 @@ def main() -> None:
     print(f"# bench_recipe: {args.env}, {args.frames} measured frames after {args.warmup} random ones, "
           f"1 update/frame, batch 256, 2x256 MLPs, {args.threads} thread(s)")
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
-          f"python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}")
+          f"python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}, "
+          f"load average at start {os.getloadavg()[0]:.1f}")
     print(f"# matmul 256x256x256: {gflops:.1f} GFLOP/s; one SAC update = {flops / 1e6:.1f} MFLOP "
           f"-> bound {bound:.0f} updates/s")
-    results = {}
-    for row in rows:
-        cmd = [sys.executable, __file__, "--one", row, "--env", args.env, "--frames", str(args.frames),
-               "--warmup", str(args.warmup), "--batch", str(args.batch), "--threads", str(args.threads)]
-        start = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tempfile.gettempdir())
-        wall = time.perf_counter() - start
-        lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
-        if proc.returncode or not lines:
-            print(f"{row:24s} FAILED: {proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else proc.returncode}")
-            continue
-        results[row] = json.loads(lines[-1][7:])
-        results[row]["wall"] = wall
+    results: dict[str, dict] = {}
+    for _ in range(args.repeats):  # interleaved rounds: drift in machine load hits every row
+        for row in rows:
+            cmd = [sys.executable, __file__, "--one", row, "--env", args.env, "--frames", str(args.frames),
+                   "--warmup", str(args.warmup), "--batch", str(args.batch), "--threads", str(args.threads)]
+            start = time.perf_counter()
+            proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tempfile.gettempdir())
+            wall = time.perf_counter() - start
+            lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
+            if proc.returncode or not lines:
+                err = proc.stderr.strip().splitlines()
+                print(f"{row:24s} FAILED: {err[-1] if err else proc.returncode}")
+                continue
+            fps = json.loads(lines[-1][7:])["fps"]
+            entry = results.setdefault(row, {"all": [], "wall": 0.0})
+            entry["all"].append(fps)
+            entry["wall"] = max(entry["wall"], wall)
+    for entry in results.values():
+        entry["fps"] = max(entry["all"])
+    print(f"# load average at end {os.getloadavg()[0]:.1f} (2.0 = both cores busy before this benchmark)")
     base = results.get("plain:sac:eager", {}).get("fps")
     base_c = results.get("plain:sac:compiled", {}).get("fps")
-    print(f"{'row':24s} {'frames/s':>9s} {'vs plain eager':>15s} {'vs plain same mode':>19s} {'of bound':>9s} {'process s':>10s}")
+    print(f"{'row':24s} {'frames/s':>9s} {'vs plain eager':>15s} {'vs plain same mode':>19s} {'of bound':>9s} "
+          f"{'process s':>10s}  all rounds")
     for row, res in results.items():
         same = base_c if row.endswith("compiled") else base
         print(f"{row:24s} {res['fps']:9.1f} {res['fps'] / base if base else float('nan'):14.2f}x "
-              f"{res['fps'] / same if same else float('nan'):18.2f}x {res['fps'] / bound:8.1%} {res['wall']:10.1f}")
+              f"{res['fps'] / same if same else float('nan'):18.2f}x {res['fps'] / bound:8.1%} {res['wall']:10.1f}  "
+              + " ".join(f"{v:.1f}" for v in res["all"]))
 
 
 if __name__ == "__main__":

@@ -131,15 +131,16 @@ def run(env_id="HalfCheetah-v4", frames=3000, warmup=1000, seed=0, threads=1, co
             obs, _ = env.reset()
         if step >= warmup:
             if start is None:
-                start = time.perf_counter()
+                start, cpu_start = time.perf_counter(), time.process_time()
             idx = rng.integers(0, min(step + 1, size), batch_size)
             update(
                 torch.from_numpy(buf_obs[idx]), torch.from_numpy(buf_act[idx]), torch.from_numpy(buf_rew[idx]),
                 torch.from_numpy(buf_next[idx]), torch.from_numpy(buf_term[idx]),
             )
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     env.close()
-    return {"frames": frames - warmup, "seconds": elapsed, "fps": (frames - warmup) / elapsed}
+    n = frames - warmup
+    return {"frames": n, "seconds": elapsed, "fps": n / elapsed, "fps_cpu": n / cpu}
 
 
 if __name__ == "__main__":

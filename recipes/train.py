@@ -19,7 +19,6 @@ The loop (explicit rather than TorchRL's SACTrainer; see recipes/README.md for w
 """
 from __future__ import annotations
 
-import math
 import random
 import sys
 import time
@@ -32,14 +31,13 @@ import tqdm
 from hydra.core.hydra_config import HydraConfig
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
-from tensordict import TensorDict
 from torchrl.checkpoint import StopOnSignal, resume_config
 
 from torchrl_csac.checkpoint import make_checkpointer, read_run_state, resolve_checkpoint_path
 from torchrl_csac.collectors import make_collector, sync_weights
 from torchrl_csac.config import ConfigError, validate
 from torchrl_csac.envs import evaluate, make_env
-from torchrl_csac.loggers import PhaseTimer, make_logger
+from torchrl_csac.loggers import PhaseTimer, TrainingMetrics, make_logger
 from torchrl_csac.losses import apply_learning_rates, loss_terms, make_loss, make_optimizer, q_means
 from torchrl_csac.models import make_actor_critic
 from torchrl_csac.replay import make_replay_buffer
@@ -136,16 +134,45 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         update = torch.compile(update, mode=cfg["compile"]["mode"])
         critic_update = torch.compile(critic_update, mode=cfg["compile"]["mode"])
 
-    timer = PhaseTimer()
+    timer, metrics = PhaseTimer(), TrainingMetrics()
     pbar = tqdm.tqdm(
         total=cfg["total_frames"], initial=frames, unit="frames", disable=not cfg["progress_bar"],
         dynamic_ncols=True, file=sys.stderr,
     )
-    logged_frame, log_time = frames, time.perf_counter()
-    episodes, losses = [], []
-    update_credit = 0.0
     nan_at = cfg["debug"]["nan_at_frame"]
-    train_start = train_end = None  # (time, frames) after the first / last learning batch
+
+    def learn(n_updates: int):
+        """``n_updates`` gradient steps on replay samples; returns the mean loss output and the
+        last sample (for the Q-value log)."""
+        total = None
+        for _ in range(n_updates):
+            with timer("sample"):
+                sample = replay_buffer.sample().to(device)
+                if nan_at is not None and frames >= nan_at:  # test hook
+                    sample["next", "reward"].fill_(float("nan"))
+            with timer("update"):
+                run_state["updates"] += 1
+                out = (update if run_state["updates"] % policy_delay == 0 else critic_update)(sample)
+            if cfg["replay_buffer"]["prioritized"]:
+                replay_buffer.update_tensordict_priority(sample)
+            total = out if total is None else total + out
+        mean = total / n_updates
+        for key in loss_terms(mean):
+            if not torch.isfinite(mean[key]).all():
+                raise NonFiniteLoss(f"{key}={mean[key].item()} at frame {frames} (update {run_state['updates']})")
+        return mean, sample
+
+    def run_eval() -> dict:
+        with timer("eval"):
+            result = evaluate(eval_env, actor, episodes=cfg["eval"]["episodes"], max_steps=cfg["env"]["max_episode_steps"])
+        run_state["eval_frame"], run_state["last_eval_return"] = frames, result["return"]
+        pbar.set_postfix(eval_return=f"{result['return']:.1f}", refresh=False)
+        return {f"eval/{k}": v for k, v in result.items()}
+
+    logged = (frames, time.perf_counter())  # (frames, time) at the last log point
+    update_credit, sample = 0.0, None
+    train_start = train_end = None  # (time, frames) after the first / last learning round
+    eval_every, log_every = cfg["eval"]["every_frames"], cfg["logger"]["every_frames"]
     stop_reason = "done"
 
     stop = StopOnSignal()
@@ -160,85 +187,36 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                 batch = batch.reshape(-1)
                 # The loss recomputes the policy's loc/scale: the buffer keeps transitions only.
                 replay_buffer.extend(batch.exclude("loc", "scale", "param", "collector"))
-                frames += batch.numel()
-                run_state["frames"] = frames
-                done = batch["next", "done"].squeeze(-1)
-                if done.any():
-                    episodes.append(
-                        (batch["next", "episode_reward"][done].squeeze(-1), batch["next", "step_count"][done].squeeze(-1))
-                    )
+                frames = run_state["frames"] = frames + batch.numel()
+                metrics.add_episodes(batch)
 
-                # Learning: utd_ratio updates per collected frame, once past the warm-up.
-                learning = frames >= warmup and len(replay_buffer) >= cfg["replay_buffer"]["batch_size"]
-                if learning:
+                # Learning: utd_ratio updates per collected frame once past the warm-up, then the
+                # new policy weights go to the collector (and its workers).
+                if frames >= warmup and len(replay_buffer) >= cfg["replay_buffer"]["batch_size"]:
                     update_credit += col_cfg["utd_ratio"] * batch.numel()
-                    n_updates, update_credit = int(update_credit), update_credit - int(update_credit)
-                    batch_losses = None
-                    for _ in range(n_updates):
-                        with timer("sample"):
-                            sample = replay_buffer.sample().to(device)
-                            if nan_at is not None and frames >= nan_at:
-                                sample["next", "reward"].fill_(float("nan"))
-                        with timer("update"):
-                            step = update if (run_state["updates"] + 1) % policy_delay == 0 else critic_update
-                            out = step(sample)
-                        run_state["updates"] += 1
-                        if cfg["replay_buffer"]["prioritized"]:
-                            replay_buffer.update_tensordict_priority(sample)
-                        batch_losses = out if batch_losses is None else batch_losses + out
-                    if batch_losses is not None:
-                        mean = batch_losses / n_updates
-                        bad = [k for k in loss_terms(mean) if not torch.isfinite(mean[k]).all()]
-                        if bad:
-                            raise NonFiniteLoss(
-                                f"{bad[0]}={mean[bad[0]].item()} at frame {frames} (update {run_state['updates']})"
-                            )
-                        losses.append(mean)
+                    n_updates = int(update_credit)
+                    update_credit -= n_updates
+                    if n_updates:
+                        mean_out, sample = learn(n_updates)
+                        metrics.add_losses(mean_out)
                     with timer("sync"):
                         sync_weights(collector)
-                    # Steady-state speed for the summary: from the end of the first learning batch.
-                    train_end = (time.perf_counter(), frames)
-                    if train_start is None:
-                        train_start = train_end
+                    train_end = (time.perf_counter(), frames, time.process_time())
+                    train_start = train_start or train_end
 
-                # Evaluation: complete deterministic episodes on the separate env.
-                eval_every = cfg["eval"]["every_frames"]
-                eval_metrics = {}
-                if eval_every and frames - run_state["eval_frame"] >= eval_every:
-                    with timer("eval"):
-                        eval_metrics = evaluate(
-                            eval_env, actor, episodes=cfg["eval"]["episodes"],
-                            max_steps=cfg["env"]["max_episode_steps"],
-                        )
-                    run_state["eval_frame"] = frames
-                    run_state["last_eval_return"] = eval_metrics["return"]
-
-                # Logging.
-                if logger is not None and (eval_metrics or frames - logged_frame >= cfg["logger"]["every_frames"]):
+                # Evaluation (complete deterministic episodes, separate env) and logging.
+                scalars = run_eval() if eval_every and frames - run_state["eval_frame"] >= eval_every else {}
+                if logger is not None and (scalars or frames - logged[0] >= log_every):
                     now = time.perf_counter()
-                    metrics = {"perf/fps": (frames - logged_frame) / max(now - log_time, 1e-9)}
-                    metrics.update({f"time/{k}": v for k, v in timer.pop().items()})
-                    if episodes:
-                        rets = torch.cat([r for r, _ in episodes]).float()
-                        lens = torch.cat([n for _, n in episodes]).float()
-                        metrics.update({"train/episode_return": rets.mean().item(), "train/episode_length": lens.mean().item()})
-                        episodes.clear()
-                    if losses:
-                        mean = torch.stack(losses).mean(0)
-                        for key, value in mean.items():
-                            prefix = "loss/" if key.startswith("loss_") else "train/"
-                            metrics[prefix + key] = value.float().mean().item()
-                        for i, q in enumerate(q_means(loss_module, sample)):
-                            metrics[f"train/q{i}_mean"] = q
-                        losses.clear()
-                    metrics.update({f"eval/{k}": v for k, v in eval_metrics.items()})
-                    metrics["train/updates"] = run_state["updates"]
-                    logger.log_metrics(metrics, step=frames)
-                    logged_frame, log_time = frames, now
-
+                    scalars.update(metrics.pop())
+                    if sample is not None:
+                        scalars.update({f"train/q{i}_mean": q for i, q in enumerate(q_means(loss_module, sample))})
+                    scalars.update({f"time/{k}": v for k, v in timer.pop().items()})
+                    scalars["perf/fps"] = (frames - logged[0]) / max(now - logged[1], 1e-9)
+                    scalars["train/updates"] = run_state["updates"]
+                    logger.log_metrics(scalars, step=frames)
+                    logged = (frames, now)
                 pbar.update(batch.numel())
-                if run_state["last_eval_return"] is not None:
-                    pbar.set_postfix(eval_return=f"{run_state['last_eval_return']:.1f}", refresh=False)
 
                 with timer("checkpoint"):
                     if _params_finite(loss_module):
@@ -246,12 +224,11 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                 if stop.requested:
                     stop_reason = stop.signal_name
                     break
-        # Final evaluation (when the last one is stale) and checkpoint.
-        if cfg["eval"]["every_frames"] and stop_reason == "done" and run_state["eval_frame"] < frames:
-            final = evaluate(eval_env, actor, episodes=cfg["eval"]["episodes"], max_steps=cfg["env"]["max_episode_steps"])
-            run_state["eval_frame"], run_state["last_eval_return"] = frames, final["return"]
+        # Final evaluation (unless the last one is current) and checkpoint.
+        if eval_every and stop_reason == "done" and run_state["eval_frame"] < frames:
+            final = run_eval()
             if logger is not None:
-                logger.log_metrics({f"eval/{k}": v for k, v in final.items()}, step=frames)
+                logger.log_metrics(final, step=frames)
         ckpt = checkpointer.save(frames, force=True) if _params_finite(loss_module) else None
     except NonFiniteLoss as err:
         latest = checkpointer.rotation.latest() if checkpointer.rotation is not None else None
@@ -274,6 +251,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         "stopped_by": stop_reason,
         "last_eval_return": run_state["last_eval_return"],
         "train_fps": (train_end[1] - train_start[1]) / (train_end[0] - train_start[0]) if measured else float("nan"),
+        "train_fps_cpu": (train_end[1] - train_start[1]) / (train_end[2] - train_start[2]) if measured else float("nan"),
         "checkpoint": str(ckpt or (checkpointer.rotation.latest() if checkpointer.rotation else "")),
         "run_dir": run_state["run_dir"],
     }

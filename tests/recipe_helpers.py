@@ -31,7 +31,6 @@ TINY = [
 def env() -> dict:
     e = dict(os.environ)
     e["PYTHONPATH"] = os.pathsep.join([str(ROOT), e.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    e.setdefault("MUJOCO_GL", "egl")
     return e
 
 

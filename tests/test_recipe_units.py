@@ -39,25 +39,31 @@ def test_multi_async_workers_receive_trained_weights():
         PENDULUM, policy, total_frames=3000, init_random_frames=0, seed=0,
     )
 
-    def worker_gap(batch):
-        """Largest gap between the loc the worker computed and the current actor's loc."""
+    def gap(net, batch):
+        """Largest gap between the loc a worker computed and ``net``'s loc on the same inputs."""
         with torch.no_grad():
-            loc = actor.module[0](batch.select("observation").clone())["loc"]
+            loc = net.module[0](batch.select("observation").clone())["loc"]
         return (loc - batch["loc"]).abs().max().item()
 
     try:
         batches = iter(collector)
         first = next(batches)
-        assert worker_gap(first) < 1e-5  # the workers start with the learner's weights
-        before = copy.deepcopy(actor.state_dict())
+        assert gap(actor, first) < 1e-5  # the workers start with the learner's weights
+        old_actor = copy.deepcopy(actor)
         for _ in range(50):  # a round of real updates on collected data
             update(first[torch.randint(0, first.numel(), (32,))])
-        assert any(not torch.equal(before[k], v) for k, v in actor.state_dict().items())
+        assert gap(old_actor, first) < 1e-5 < gap(actor, first)  # the learner's weights changed
         sync_weights(collector)
-        # Batches already queued were collected with the old weights; later ones with the new.
-        gaps = [worker_gap(next(batches)) for _ in range(12)]
-        assert max(gaps) > 1e-4, gaps  # the weights did change ...
-        assert gaps[-1] < 1e-4 and gaps[-2] < 1e-4, gaps  # ... and the workers use the new ones
+        # Batches already queued were collected with the old weights; the following ones must
+        # come from the new weights (closer to the trained actor than to the old one).
+        history = []
+        for _ in range(30):
+            batch = next(batches)
+            history.append((gap(actor, batch), gap(old_actor, batch)))
+            if len(history) >= 2 and all(new < 1e-4 and old > 10 * new for new, old in history[-2:]):
+                break
+        else:
+            raise AssertionError(f"workers never used the trained weights: {history}")
     finally:
         collector.shutdown()
 

@@ -109,6 +109,7 @@ _COMMON_LOSS = {
     "num_qvalue_nets": integer(1),
     "loss_function": one_of("l1", "l2", "smooth_l1"),
     "target_update_eps": number(0.0, 1.0, hi_open=True),
+    "deactivate_vmap": boolean,
     "extra_kwargs": lambda v: None if isinstance(v, Mapping) else "a mapping of extra constructor arguments",
 }
 _SAC_LOSS = {

@@ -10,7 +10,7 @@ from typing import Any
 
 from torchrl.record.loggers import Logger, get_logger
 
-__all__ = ["LOGGERS", "make_logger", "PhaseTimer"]
+__all__ = ["LOGGERS", "make_logger", "PhaseTimer", "TrainingMetrics"]
 
 LOGGERS = ("tensorboard", "csv", "none")
 
@@ -51,3 +51,37 @@ class PhaseTimer:
     def pop(self) -> dict[str, float]:
         totals, self._totals = dict(self._totals), defaultdict(float)
         return totals
+
+
+class TrainingMetrics:
+    """What the recipe logs between two logging points: finished training episodes and the
+    mean loss outputs of each round of updates. ``pop()`` returns the scalars and resets."""
+
+    def __init__(self) -> None:
+        self._returns, self._lengths, self._losses = [], [], []
+
+    def add_episodes(self, batch) -> None:
+        """Record the episodes that end in a collected (flat) batch (``RewardSum`` return)."""
+        done = batch["next", "done"].squeeze(-1)
+        if done.any():
+            self._returns.append(batch["next", "episode_reward"][done].reshape(-1).float())
+            self._lengths.append(batch["next", "step_count"][done].reshape(-1).float())
+
+    def add_losses(self, mean_out) -> None:
+        """Record the mean loss-module output of one round of updates."""
+        self._losses.append(mean_out)
+
+    def pop(self) -> dict[str, float]:
+        import torch
+
+        scalars: dict[str, float] = {}
+        if self._returns:
+            scalars["train/episode_return"] = torch.cat(self._returns).mean().item()
+            scalars["train/episode_length"] = torch.cat(self._lengths).mean().item()
+        if self._losses:
+            mean = torch.stack(self._losses).mean(0)
+            for key, value in mean.items():
+                prefix = "loss/" if key.startswith("loss_") else "train/"
+                scalars[prefix + key] = value.float().mean().item()
+        self._returns, self._lengths, self._losses = [], [], []
+        return scalars

@@ -34,6 +34,7 @@ _SAC_KWARGS = (
     "max_alpha",
     "fixed_alpha",
     "target_entropy",
+    "deactivate_vmap",
 )
 _CSAC_KWARGS = _SAC_KWARGS + (
     "beta",
@@ -43,7 +44,7 @@ _CSAC_KWARGS = _SAC_KWARGS + (
     "prior_period",
     "kl_estimator",
 )
-_TD3_KWARGS = ("num_qvalue_nets", "loss_function", "policy_noise", "noise_clip")
+_TD3_KWARGS = ("num_qvalue_nets", "loss_function", "policy_noise", "noise_clip", "deactivate_vmap")
 
 
 def _kwargs(loss_cfg: Mapping[str, Any], keys) -> dict[str, Any]:

@@ -11,4 +11,5 @@ min_alpha: null
 max_alpha: null
 fixed_alpha: false
 target_entropy: auto
+deactivate_vmap: true         # loop over the critics instead of vmap: ~8% faster updates on CPU
 extra_kwargs: {}
