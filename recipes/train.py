@@ -36,6 +36,7 @@ from torchrl.checkpoint import StopOnSignal, resume_config
 from torchrl_csac.checkpoint import make_checkpointer, read_run_state, resolve_checkpoint_path
 from torchrl_csac.collectors import make_collector, sync_weights
 from torchrl_csac.config import ConfigError, validate
+from torchrl_csac.dynamics import make_frame_counter
 from torchrl_csac.envs import evaluate, make_env
 from torchrl_csac.loggers import PhaseTimer, TrainingMetrics, make_logger
 from torchrl_csac.losses import apply_learning_rates, loss_terms, make_loss, make_optimizer, q_means
@@ -86,7 +87,11 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         run_state["run_dir"] = read_run_state(resume_path)["run_dir"]
 
     # Networks, loss, optimiser, buffer.
-    eval_env = make_env(cfg["env"], device="cpu", seed=seed + 1_000_003)
+    # The friction shift reads one frame count shared by every collector env (workers included).
+    shift = cfg["env"].get("shift") or {}
+    frame_counter = make_frame_counter() if shift.get("at_frames") is not None else None
+    eval_env = make_env(cfg["env"], device="cpu", seed=seed + 1_000_003, frame_counter=frame_counter,
+                        count_frames=False)
     actor, qvalue, exploration_policy = make_actor_critic(
         cfg["network"],
         eval_env,
@@ -112,6 +117,8 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     if checkpointer.restore(map_location=device):
         apply_learning_rates(optimizer, cfg["optim"])  # the config wins over the saved rates
     frames = run_state["frames"]
+    if frame_counter is not None:
+        frame_counter.set(frames)
     logger = make_logger(cfg["logger"], run_dir=run_state["run_dir"])
 
     warmup = col_cfg["init_random_frames"]
@@ -123,6 +130,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         init_random_frames=max(warmup - frames, 0),
         seed=seed + frames,
         device=device,
+        frame_counter=frame_counter,
     )
 
     clip = cfg["optim"]["clip_grad_norm"]

@@ -30,6 +30,7 @@ def make_collector(
     init_random_frames: int,
     seed: int | None,
     device: str = "cpu",
+    frame_counter=None,
 ) -> BaseCollector:
     """Build the configured collector.
 
@@ -43,6 +44,7 @@ def make_collector(
         init_random_frames: frames of uniformly random actions before the policy acts.
         seed: seed of the collector envs (each worker offsets it).
         device: device the policy runs on.
+        frame_counter: the run's shared frame counter for the friction shift (``None``: no shift).
     """
     kind = collector_cfg["type"]
     envs_per_worker = int(collector_cfg["envs_per_worker"])
@@ -55,10 +57,11 @@ def make_collector(
     )
     if kind == "single":
         # Seed before the collector's first reset, so the first observation is seeded too.
-        env = make_env(env_cfg, num_envs=envs_per_worker, device="cpu", seed=seed)
+        env = make_env(env_cfg, num_envs=envs_per_worker, device="cpu", seed=seed, frame_counter=frame_counter)
         return Collector(env, policy, **common)
     else:
-        factories = [env_factory(env_cfg, num_envs=envs_per_worker)] * int(collector_cfg["num_workers"])
+        factory = env_factory(env_cfg, num_envs=envs_per_worker, frame_counter=frame_counter)
+        factories = [factory] * int(collector_cfg["num_workers"])
         cls = MultiSyncCollector if kind == "multi_sync" else MultiAsyncCollector
         extra = {"cat_results": "stack"} if kind == "multi_sync" else {}
         # Atomic shared-memory weights: workers keep their own copy and switch to the trained

@@ -120,6 +120,29 @@ _SAC_LOSS = {
     "fixed_alpha": boolean,
     "target_entropy": _target_entropy,
 }
+_COMMON_ENV = {
+    "task": string,
+    "version": _version,
+    "max_episode_steps": integer(1),
+    "kwargs": lambda v: None if isinstance(v, Mapping) else "a mapping of gymnasium.make keyword arguments",
+}
+ENV_SCHEMAS = {
+    "gym": {
+        **_COMMON_ENV,
+        # Friction shift (MuJoCo only): scale geom friction by friction_scale from at_frames on,
+        # reached linearly over ramp_frames.
+        "shift": {
+            "at_frames": optional(integer(0)),
+            "friction_scale": number(0.0, lo_open=True),
+            "ramp_frames": integer(0),
+        },
+    },
+    "pandareach": {**_COMMON_ENV, "builder": None, "dense": boolean},
+    "quadx_waypoints": {**_COMMON_ENV, "builder": None, "num_targets": integer(1), "context_length": integer(1)},
+}
+# The Python package each robot builder needs (the `robots` extra).
+_ROBOT_PACKAGES = {"pandareach": ("panda_gym", "panda-gym"), "quadx_waypoints": ("PyFlyt", "PyFlyt")}
+
 LOSS_SCHEMAS = {
     "sac": _SAC_LOSS,
     "csac": {
@@ -150,12 +173,7 @@ SCHEMA: dict[str, Any] = {
         "mode": optional(one_of("default", "reduce-overhead", "max-autotune", "max-autotune-no-cudagraphs")),
         "cudagraphs": boolean,
     },
-    "env": {
-        "task": string,
-        "version": _version,
-        "max_episode_steps": integer(1),
-        "kwargs": lambda v: None if isinstance(v, Mapping) else "a mapping of gymnasium.make keyword arguments",
-    },
+    "env": None,  # one of ENV_SCHEMAS, chosen by env.builder
     "collector": {
         "type": one_of("single", "multi_sync", "multi_async"),
         "frames_per_batch": integer(1),
@@ -260,7 +278,11 @@ def validate(cfg: Any) -> dict[str, Any]:
     name = loss.get("name")
     if name not in LOSS_SCHEMAS:
         _fail("loss.name", name, one_of(*LOSS_SCHEMAS)(None))
-    schema = dict(SCHEMA, loss=LOSS_SCHEMAS[name])
+    env = cfg.get("env")
+    builder = env.get("builder", "gym") if isinstance(env, Mapping) else "gym"
+    if builder not in ENV_SCHEMAS:
+        _fail("env.builder", builder, one_of(*ENV_SCHEMAS)(None))
+    schema = dict(SCHEMA, loss=LOSS_SCHEMAS[name], env=ENV_SCHEMAS[builder])
     _check_group("", cfg, schema)
 
     # Cross-field checks.
@@ -299,6 +321,19 @@ def validate(cfg: Any) -> dict[str, Any]:
             _fail("device", cfg["device"], "'cpu' or 'auto' (CUDA is not available on this machine)")
     if cfg["eval"]["every_frames"] and not cfg["eval"]["episodes"]:
         _fail("eval.episodes", 0, "an integer >= 1 when eval.every_frames > 0 (set eval.every_frames=0 to disable)")
+    if builder != "gym":
+        import importlib.util
+
+        module, package = _ROBOT_PACKAGES[builder]
+        if importlib.util.find_spec(module) is None:
+            _fail("env.builder", builder, f"an installed {package}: pip install -e '.[robots]'")
+        return cfg
+    shift = cfg["env"]["shift"]
+    if shift["at_frames"] is not None:
+        from torchrl_csac.envs import MUJOCO_TASKS
+
+        if cfg["env"]["task"] not in MUJOCO_TASKS:
+            _fail("env.shift.at_frames", shift["at_frames"], f"null for a non-MuJoCo task (MuJoCo: {', '.join(MUJOCO_TASKS)})")
     env_name = f"{cfg['env']['task']}-{cfg['env']['version']}"
     import gymnasium
 

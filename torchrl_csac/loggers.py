@@ -58,14 +58,22 @@ class TrainingMetrics:
     mean loss outputs of each round of updates. ``pop()`` returns the scalars and resets."""
 
     def __init__(self) -> None:
-        self._returns, self._lengths, self._losses = [], [], []
+        self._returns, self._lengths, self._losses, self._task = [], [], [], []
+        self._friction_scale = None
 
     def add_episodes(self, batch) -> None:
-        """Record the episodes that end in a collected (flat) batch (``RewardSum`` return)."""
+        """Record the episodes that end in a collected (flat) batch (``RewardSum`` return), the
+        robot tasks' per-episode metrics and the friction scale the envs ran with."""
+        from torchrl_csac.dynamics import logged_scale
+        from torchrl_csac.robots import episode_metrics
+
         done = batch["next", "done"].squeeze(-1)
         if done.any():
             self._returns.append(batch["next", "episode_reward"][done].reshape(-1).float())
             self._lengths.append(batch["next", "step_count"][done].reshape(-1).float())
+            self._task.append(episode_metrics(batch))
+        scale = logged_scale(batch)
+        self._friction_scale = scale if scale is not None else self._friction_scale
 
     def add_losses(self, mean_out) -> None:
         """Record the mean loss-module output of one round of updates."""
@@ -83,5 +91,16 @@ class TrainingMetrics:
             for key, value in mean.items():
                 prefix = "loss/" if key.startswith("loss_") else "train/"
                 scalars[prefix + key] = value.float().mean().item()
-        self._returns, self._lengths, self._losses = [], [], []
+        scalars.update(_task_scalars("train", self._task))
+        if self._friction_scale is not None:
+            scalars["train/friction_scale"] = self._friction_scale
+        self._returns, self._lengths, self._losses, self._task = [], [], [], []
         return scalars
+
+
+def _task_scalars(prefix: str, parts: list) -> dict[str, float]:
+    """``prefix/<metric>`` for the robot tasks' episode metrics (success, collisions, ...)."""
+    from torchrl_csac.robots import merge_episode_metrics
+
+    merged = merge_episode_metrics(parts)
+    return {f"{prefix}/{name}": value for name, value in merged.items() if name != "episodes"}
