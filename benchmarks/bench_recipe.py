@@ -51,7 +51,7 @@ def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, thr
         cfg = validate(compose("config", overrides=overrides))
     with tempfile.TemporaryDirectory() as run_dir:
         summary = train(cfg, run_dir=run_dir)
-    return {"fps": summary["train_fps"], "updates": summary["updates"]}
+    return {"fps": summary["train_fps"], "fps_cpu": summary["train_fps_cpu"], "updates": summary["updates"]}
 
 
 def _plain(compiled: bool, frames: int, warmup: int, threads: int, env: str) -> dict:
@@ -59,7 +59,7 @@ def _plain(compiled: bool, frames: int, warmup: int, threads: int, env: str) -> 
 
     # plain_sac times from its first update on; give it the same measured frames.
     out = plain_sac.run(env, frames=warmup + frames, warmup=warmup, threads=threads, compile=compiled)
-    return {"fps": out["fps"], "updates": frames}
+    return {"fps": out["fps"], "fps_cpu": out["fps_cpu"], "updates": frames}
 
 
 def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, env: str) -> dict:
@@ -93,7 +93,7 @@ def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, e
             cfg = compose("torchrl_sac_trainer", overrides=overrides)
         trainer = instantiate_trainer(cfg)
         stamps = []
-        trainer.register_op("post_steps", lambda: stamps.append(time.perf_counter()))
+        trainer.register_op("post_steps", lambda: stamps.append((time.perf_counter(), time.process_time())))
         try:
             trainer.train()
         finally:
@@ -101,8 +101,11 @@ def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, e
     # One stamp per collected batch; the warm-up batches run no updates. Time the batches
     # after the first learning one, like the recipe rows.
     learn = stamps[warmup // batch:]
-    fps = (len(learn) - 1) * batch / (learn[-1] - learn[0]) if len(learn) > 1 else float("nan")
-    return {"fps": fps, "updates": (len(stamps) - warmup // batch) * batch}
+    if len(learn) < 2:
+        return {"fps": float("nan"), "fps_cpu": float("nan"), "updates": 0}
+    n = (len(learn) - 1) * batch
+    return {"fps": n / (learn[-1][0] - learn[0][0]), "fps_cpu": n / (learn[-1][1] - learn[0][1]),
+            "updates": (len(stamps) - warmup // batch) * batch}
 
 
 def _one(args) -> None:
@@ -147,7 +150,7 @@ def matmul_bound(env: str, threads: int) -> tuple[float, float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="HalfCheetah-v4")
-    parser.add_argument("--frames", type=int, default=2000, help="measured frames per row (after warm-up)")
+    parser.add_argument("--frames", type=int, default=1500, help="measured frames per row (after warm-up)")
     parser.add_argument("--warmup", type=int, default=1000, help="random warm-up frames")
     parser.add_argument("--batch", type=int, default=500, help="collector frames_per_batch (recipe, SACTrainer)")
     parser.add_argument("--threads", type=int, default=1)
@@ -187,21 +190,24 @@ def main() -> None:
                 err = proc.stderr.strip().splitlines()
                 print(f"{row:24s} FAILED: {err[-1] if err else proc.returncode}")
                 continue
-            fps = json.loads(lines[-1][7:])["fps"]
-            entry = results.setdefault(row, {"all": [], "wall": 0.0})
-            entry["all"].append(fps)
+            res = json.loads(lines[-1][7:])
+            entry = results.setdefault(row, {"all": [], "cpu": [], "wall": 0.0})
+            entry["all"].append(res["fps"])
+            entry["cpu"].append(res["fps_cpu"])
             entry["wall"] = max(entry["wall"], wall)
     for entry in results.values():
-        entry["fps"] = max(entry["all"])
+        entry["fps"], entry["fps_cpu"] = max(entry["all"]), max(entry["cpu"])
     print(f"# load average at end {os.getloadavg()[0]:.1f} (2.0 = both cores busy before this benchmark)")
     base = results.get("plain:sac:eager", {}).get("fps")
     base_c = results.get("plain:sac:compiled", {}).get("fps")
+    cbase = results.get("plain:sac:eager", {}).get("fps_cpu")
     print(f"{'row':24s} {'frames/s':>9s} {'vs plain eager':>15s} {'vs plain same mode':>19s} {'of bound':>9s} "
-          f"{'process s':>10s}  all rounds")
+          f"{'process s':>10s} {'frames/CPU-s':>12s} {'CPU vs plain':>12s}  all rounds (wall)")
     for row, res in results.items():
         same = base_c if row.endswith("compiled") else base
         print(f"{row:24s} {res['fps']:9.1f} {res['fps'] / base if base else float('nan'):14.2f}x "
-              f"{res['fps'] / same if same else float('nan'):18.2f}x {res['fps'] / bound:8.1%} {res['wall']:10.1f}  "
+              f"{res['fps'] / same if same else float('nan'):18.2f}x {res['fps'] / bound:8.1%} {res['wall']:10.1f} "
+              f"{res['fps_cpu']:12.1f} {res['fps_cpu'] / cbase if cbase else float('nan'):11.2f}x  "
               + " ".join(f"{v:.1f}" for v in res["all"]))
 
 
