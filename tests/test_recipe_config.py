@@ -114,38 +114,46 @@ def test_train_fails_fast_with_one_line(tmp_path, override, expected):
     assert not (tmp_path / "run" / "checkpoints").exists()
 
 
-def test_csac_in_torchrl_configstore():
-    import torchrl_csac.trainer_configs  # noqa: F401
-    from hydra.core.config_store import ConfigStore
+# TorchRL's ConfigStore holds schemas named like our groups (loss/sac, collector/multi_sync,
+# logger/csv, ...): once torchrl_csac.trainer_configs (and with it TorchRL's store) is imported,
+# Hydra matches conf/*.yaml against them. These checks therefore run in a subprocess, which keeps
+# the ConfigStore of this test process clean (restoring the store afterwards is not enough: the
+# cached module import would not register loss/csac again).
+_TRAINER_SCRIPT = r"""
+import os, sys, tempfile
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
+import torchrl_csac.trainer_configs  # noqa: F401
+from torchrl.trainers.algorithms.configs import instantiate_trainer
+from torchrl_csac import CSACLoss
 
-    repo = ConfigStore.instance().repo
-    assert "csac.yaml" in repo["loss"] and "sac.yaml" in repo["loss"]
+repo = ConfigStore.instance().repo
+assert "csac.yaml" in repo["loss"] and "sac.yaml" in repo["loss"], sorted(repo["loss"])
+os.chdir(tempfile.mkdtemp())
+with initialize_config_dir(sys.argv[1], version_base="1.3"):
+    cfg = compose("torchrl_sac_trainer", overrides=["loss.beta=0.05", "loss.prior_update=hard", "loss.prior_period=10"])
+trainer = instantiate_trainer(cfg)
+try:
+    loss = trainer.loss_module
+    assert isinstance(loss, CSACLoss), type(loss)
+    assert loss.prior_update == "hard" and abs(float(loss._beta) - 0.05) < 1e-6
+    before = {k: v.clone() for k, v in loss.actor_network_params.flatten_keys().items()}
+    trainer.train()
+    after = loss.actor_network_params.flatten_keys()
+    assert any(not torch.equal(before[k], after[k]) for k in before.keys()), "actor did not train"
+finally:
+    trainer.collector.shutdown()
+print("CSAC-TRAINER-OK")
+"""
 
 
 @pytest.mark.timeout(300)
-def test_torchrl_sac_trainer_trains_csac_by_switching_the_loss(tmp_path, monkeypatch):
-    """TorchRL's config-based SACTrainer, composed from its own ConfigStore entries, gets a
-    CSACLoss from ``loss@loss: csac`` and trains it."""
-    import torch
-    from hydra import compose as hydra_compose, initialize_config_dir
-    from torchrl.trainers.algorithms.configs import instantiate_trainer
-
-    import torchrl_csac.trainer_configs  # noqa: F401
-    from torchrl_csac import CSACLoss
-
-    monkeypatch.chdir(tmp_path)
-    with initialize_config_dir(str(ROOT / "tests" / "configs"), version_base="1.3"):
-        cfg = hydra_compose(
-            "torchrl_sac_trainer", overrides=["loss.beta=0.05", "loss.prior_update=hard", "loss.prior_period=10"]
-        )
-    trainer = instantiate_trainer(cfg)
-    try:
-        loss = trainer.loss_module
-        assert isinstance(loss, CSACLoss)
-        assert loss.prior_update == "hard" and float(loss._beta) == pytest.approx(0.05)
-        before = {k: v.clone() for k, v in loss.actor_network_params.flatten_keys().items()}
-        trainer.train()
-        after = loss.actor_network_params.flatten_keys()
-        assert any(not torch.equal(before[k], after[k]) for k in before.keys())
-    finally:
-        trainer.collector.shutdown()
+def test_torchrl_sac_trainer_trains_csac_by_switching_the_loss(tmp_path):
+    """``loss/csac`` is in TorchRL's ConfigStore, and TorchRL's config-based SACTrainer, composed
+    from its own ConfigStore entries, gets a CSACLoss from ``loss@loss: csac`` and trains it."""
+    proc = subprocess.run(
+        [sys.executable, "-c", _TRAINER_SCRIPT, str(ROOT / "tests" / "configs")],
+        cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=280,
+    )
+    assert proc.returncode == 0 and "CSAC-TRAINER-OK" in proc.stdout, proc.stderr[-3000:]
