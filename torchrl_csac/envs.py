@@ -98,14 +98,14 @@ def _gym_env(env_cfg: Mapping[str, Any], *, num_envs: int, device: str, seed: in
         base = _base_env(env_cfg, device)
     else:
         base = SerialEnv(num_envs, functools.partial(_base_env, dict(env_cfg), device))
+    return transformed(base, int(env_cfg["max_episode_steps"]), seed=seed)
+
+
+def transformed(base: EnvBase, max_episode_steps: int, *first, seed: int | None = None) -> TransformedEnv:
+    """``base`` with the recipe's episode transforms (after the env-specific ``first`` ones), seeded."""
     env = TransformedEnv(
         base,
-        Compose(
-            InitTracker(),
-            StepCounter(max_steps=int(env_cfg["max_episode_steps"])),
-            DoubleToFloat(),
-            RewardSum(),
-        ),
+        Compose(*first, InitTracker(), StepCounter(max_steps=max_episode_steps), DoubleToFloat(), RewardSum()),
     )
     if seed is not None:
         env.set_seed(int(seed))

@@ -51,16 +51,13 @@ from tensordict import TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import (
     CatTensors,
-    Compose,
-    DoubleToFloat,
     EnvBase,
-    InitTracker,
-    RewardSum,
     SerialEnv,
-    StepCounter,
     TransformedEnv,
 )
 from torchrl.envs.gym_like import BaseInfoDictReader
+
+from torchrl_csac.envs import transformed
 from torchrl.envs.libs.gym import GymEnv, GymWrapper, set_gym_backend
 
 __all__ = [
@@ -138,23 +135,6 @@ class InfoFlagReader(BaseInfoDictReader):
         return self._info_spec
 
 
-def _transforms(max_episode_steps: int, extra=()) -> Compose:
-    return Compose(
-        *extra,
-        InitTracker(),
-        StepCounter(max_steps=int(max_episode_steps)),
-        DoubleToFloat(),
-        RewardSum(),
-    )
-
-
-def _finish(base: EnvBase, transforms: Compose, seed: int | None) -> TransformedEnv:
-    env = TransformedEnv(base, transforms)
-    if seed is not None:
-        env.set_seed(int(seed))
-    return env
-
-
 # --------------------------------------------------------------------------------------------
 # PandaReach (panda-gym)
 # --------------------------------------------------------------------------------------------
@@ -201,7 +181,7 @@ def make_pandareach_env(
     flatten = CatTensors(
         in_keys=["observation", "achieved_goal", "desired_goal"], out_key="observation", del_keys=True
     )
-    return _finish(base, _transforms(max_episode_steps, extra=(flatten,)), seed)
+    return transformed(base, int(max_episode_steps), flatten, seed=seed)
 
 
 # --------------------------------------------------------------------------------------------
@@ -322,7 +302,7 @@ def make_quadx_waypoints_env(
         max_episode_steps = int(agent_hz * max_duration_seconds)
     make_base = functools.partial(_quadx_base, int(context_length), bool(quiet), device, kwargs)
     base = make_base() if num_envs == 1 else SerialEnv(int(num_envs), make_base)
-    return _finish(base, _transforms(max_episode_steps), seed)
+    return transformed(base, int(max_episode_steps), seed=seed)
 
 
 # --------------------------------------------------------------------------------------------
