@@ -36,6 +36,7 @@ from torchrl.checkpoint import StopOnSignal, resume_config
 from torchrl_csac.checkpoint import make_checkpointer, read_run_state, resolve_checkpoint_path
 from torchrl_csac.collectors import make_collector, sync_weights
 from torchrl_csac.config import ConfigError, validate
+from torchrl_csac.distributed import CollectorWorkerError
 from torchrl_csac.dynamics import make_frame_counter
 from torchrl_csac.envs import evaluate, make_env
 from torchrl_csac.loggers import PhaseTimer, TrainingMetrics, make_logger
@@ -238,6 +239,11 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
             if logger is not None:
                 logger.log_metrics(final, step=frames)
         ckpt = checkpointer.save(frames, force=True) if _params_finite(loss_module) else None
+    except CollectorWorkerError:
+        # The learner is intact: keep its latest state, so that `resume=` continues from here.
+        if _params_finite(loss_module):
+            checkpointer.save(frames, force=True)
+        raise
     except NonFiniteLoss as err:
         latest = checkpointer.rotation.latest() if checkpointer.rotation is not None else None
         raise NonFiniteLoss(
@@ -283,7 +289,7 @@ def main(cfg: DictConfig) -> None:
     run_dir = HydraConfig.get().runtime.output_dir
     try:
         summary = train(plain, run_dir=run_dir, saved_cfg=OmegaConf.to_container(cfg, resolve=False), resume_path=resume_path)
-    except NonFiniteLoss as err:
+    except (NonFiniteLoss, CollectorWorkerError) as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(1)
     print(

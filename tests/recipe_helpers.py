@@ -55,9 +55,10 @@ def csv_scalar(run_dir: Path, name: str) -> list[tuple[int, float]]:
     return rows
 
 
-def compose(*overrides: str):
-    """Compose the recipe config with Hydra's compose API (no run, no env built)."""
+def compose(*overrides: str, return_hydra: bool = False):
+    """Compose the recipe config with Hydra's compose API (no run, no env built); with
+    ``return_hydra``, the ``hydra`` node (launcher, sweeper) is kept."""
     from hydra import compose as _compose, initialize_config_dir
 
     with initialize_config_dir(str(CONF), version_base="1.3"):
-        return _compose("config", overrides=list(overrides), return_hydra_config=False)
+        return _compose("config", overrides=list(overrides), return_hydra_config=return_hydra)

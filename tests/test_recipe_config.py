@@ -9,6 +9,7 @@ import pytest
 from recipe_helpers import CONF, ROOT, TRAIN, compose, env
 
 from torchrl_csac.config import ConfigError, validate
+from torchrl_csac.distributed import ray_available
 
 GROUPS = sorted(p.name for p in CONF.iterdir() if p.is_dir())
 
@@ -45,6 +46,10 @@ def test_every_group_option_composes_and_validates(group, option):
             with pytest.raises(ConfigError, match="replay_buffer.prioritized"):
                 validate(compose(*overrides))
             return
+    if (group, option) == ("collector", "ray") and not ray_available():
+        with pytest.raises(ConfigError, match="collector.type='ray'.*pip install"):
+            validate(compose(*overrides))
+        return
     validate(compose(*overrides))
 
 
@@ -80,7 +85,19 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("override,key,allowed", BAD, ids=[b[0] for b in BAD])
+BAD_RAY = [
+    ("collector=ray collector.ray.timeout_s=0", "collector.ray.timeout_s=0", "(0.0, inf)"),
+    ("collector=ray collector.ray.sync=maybe", "collector.ray.sync='maybe'", "true or false"),
+    ("collector=ray collector.ray.address=auto env.shift.at_frames=1000", "collector.ray.address='auto'", "null with env.shift"),
+    ("collector.type=ray", "collector.ray is missing", ""),
+]
+
+
+@pytest.mark.parametrize(
+    "override,key,allowed",
+    BAD + [pytest.param(*b, marks=pytest.mark.skipif(not ray_available(), reason="Ray is not installed")) for b in BAD_RAY],
+    ids=[b[0] for b in BAD + BAD_RAY],
+)
 def test_bad_values_raise_one_line_naming_the_key(override, key, allowed):
     with pytest.raises(ConfigError) as info:
         validate(compose(*override.split()))

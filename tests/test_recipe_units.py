@@ -1,5 +1,5 @@
-"""In-process checks of the recipe's parts: async workers get new weights, compiled updates
-agree with eager ones."""
+"""In-process checks of the recipe's parts: async and Ray workers get new weights, compiled
+updates agree with eager ones."""
 from __future__ import annotations
 
 import copy
@@ -10,6 +10,7 @@ import torch
 from recipe_helpers import ROOT, compose
 
 from torchrl_csac.collectors import make_collector, sync_weights
+from torchrl_csac.distributed import ray_available
 from torchrl_csac.config import validate
 from torchrl_csac.envs import make_env
 from torchrl_csac.losses import make_loss, make_optimizer
@@ -22,22 +23,27 @@ PENDULUM = {"task": "Pendulum", "version": "v1", "max_episode_steps": 200, "kwar
 SMALL_NET = {"hidden_sizes": [16, 16], "activation": "relu", "default_policy_scale": 1.0, "scale_lb": 1e-4}
 
 
+needs_ray = pytest.mark.skipif(not ray_available(), reason="Ray is not installed: pip install -e '.[scale]'")
+
+
 @pytest.mark.timeout(300)
-def test_multi_async_workers_receive_trained_weights():
+@pytest.mark.parametrize("kind", ["multi_async", pytest.param("ray", marks=needs_ray)])
+def test_async_workers_receive_trained_weights(kind):
     """Batches collected after a training round (and a weight push) were produced by the new
-    weights: the workers' policy output equals the trained actor's on the same observations."""
+    weights: the workers' policy output equals the trained actor's on the same observations.
+    ``ray`` runs two Collector actors on a local Ray instance (loopback)."""
     env = make_env(PENDULUM)
     actor, qvalue, policy = make_actor_critic(SMALL_NET, env)
     env.close()
-    cfg = validate(compose("env=pendulum", "collector=multi_async", "network.hidden_sizes=[16,16]",
-                           "replay_buffer.size=10000", "replay_buffer.batch_size=32"))
+    cfg = validate(compose("env=pendulum", f"collector={kind}", "collector.frames_per_batch=100",
+                           "network.hidden_sizes=[16,16]", "replay_buffer.size=10000",
+                           "replay_buffer.batch_size=32"))
     loss, target_updater = make_loss(cfg["loss"], actor, qvalue)
     optimizer = make_optimizer(cfg["optim"], loss)
     update = make_update(loss, optimizer, target_updater)
-    collector = make_collector(
-        {"type": "multi_async", "frames_per_batch": 100, "num_workers": 2, "envs_per_worker": 1},
-        PENDULUM, policy, total_frames=3000, init_random_frames=0, seed=0,
-    )
+    collector = make_collector(cfg["collector"], PENDULUM, policy, total_frames=3000, init_random_frames=0, seed=0)
+    if kind == "ray":
+        assert len(collector.remote_collectors) == 2
 
     def gap(net, batch):
         """Largest gap between the loc a worker computed and ``net``'s loc on the same inputs."""

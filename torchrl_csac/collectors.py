@@ -1,9 +1,10 @@
-"""Collector builders: ``single`` (``Collector``), ``multi_sync`` and ``multi_async``.
+"""Collector builders: ``single`` (``Collector``), ``multi_sync``, ``multi_async`` and ``ray``.
 
 ``collector.type=single`` steps the env in the training process. The two multi-process kinds run
-``num_workers`` worker processes with ``envs_per_worker`` serial envs each. After every round of
-updates the recipe calls :func:`sync_weights`, which pushes the trained policy weights to
-wherever the collector runs its copy of the policy (a no-op copy for ``single``).
+``num_workers`` worker processes with ``envs_per_worker`` serial envs each; ``ray`` runs them as
+Ray actors, locally or on a cluster (``torchrl_csac.distributed``). After every round of updates
+the recipe calls :func:`sync_weights`, which pushes the trained policy weights to wherever the
+collector runs its copy of the policy (a no-op copy for ``single``).
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from torchrl_csac.envs import env_factory, make_env
 
 __all__ = ["COLLECTORS", "make_collector", "sync_weights"]
 
-COLLECTORS = ("single", "multi_sync", "multi_async")
+COLLECTORS = ("single", "multi_sync", "multi_async", "ray")
 
 
 def make_collector(
@@ -59,8 +60,16 @@ def make_collector(
         # Seed before the collector's first reset, so the first observation is seeded too.
         env = make_env(env_cfg, num_envs=envs_per_worker, device="cpu", seed=seed, frame_counter=frame_counter)
         return Collector(env, policy, **common)
+    factory = env_factory(env_cfg, num_envs=envs_per_worker, frame_counter=frame_counter)
+    if kind == "ray":
+        from torchrl_csac.distributed import make_ray_collector
+
+        collector = make_ray_collector(
+            collector_cfg, factory, policy, total_frames=total_frames,
+            init_random_frames=init_random_frames, device=device,
+        )
+        sync_weights(collector)  # RayCollector sends the first weights on the first push
     else:
-        factory = env_factory(env_cfg, num_envs=envs_per_worker, frame_counter=frame_counter)
         factories = [factory] * int(collector_cfg["num_workers"])
         cls = MultiSyncCollector if kind == "multi_sync" else MultiAsyncCollector
         extra = {"cat_results": "stack"} if kind == "multi_sync" else {}

@@ -163,6 +163,24 @@ LOSS_SCHEMAS = {
     },
 }
 
+COLLECTOR_SCHEMA: dict[str, Any] = {
+    "type": one_of("single", "multi_sync", "multi_async", "ray"),
+    "frames_per_batch": integer(1),
+    "num_workers": integer(1),
+    "envs_per_worker": integer(1),
+    "init_random_frames": integer(0),
+    "utd_ratio": number(0.0, lo_open=True),
+}
+
+RAY_SCHEMA: dict[str, Any] = {
+    "address": optional(string),
+    "sync": boolean,
+    "cpus_per_worker": number(0.0, lo_open=True),
+    "gpus_per_worker": number(0.0),
+    "object_store_mb": integer(75),  # Ray's smallest object store
+    "timeout_s": number(0.0, lo_open=True),
+}
+
 SCHEMA: dict[str, Any] = {
     "seed": integer(0),
     "device": _device,
@@ -174,14 +192,7 @@ SCHEMA: dict[str, Any] = {
         "cudagraphs": boolean,
     },
     "env": None,  # one of ENV_SCHEMAS, chosen by env.builder
-    "collector": {
-        "type": one_of("single", "multi_sync", "multi_async"),
-        "frames_per_batch": integer(1),
-        "num_workers": integer(1),
-        "envs_per_worker": integer(1),
-        "init_random_frames": integer(0),
-        "utd_ratio": number(0.0, lo_open=True),
-    },
+    "collector": None,  # COLLECTOR_SCHEMA, plus RAY_SCHEMA with collector=ray
     "replay_buffer": {
         "storage": one_of("lazy_tensor", "lazy_memmap"),
         "size": integer(1),
@@ -282,7 +293,10 @@ def validate(cfg: Any) -> dict[str, Any]:
     builder = env.get("builder", "gym") if isinstance(env, Mapping) else "gym"
     if builder not in ENV_SCHEMAS:
         _fail("env.builder", builder, one_of(*ENV_SCHEMAS)(None))
-    schema = dict(SCHEMA, loss=LOSS_SCHEMAS[name], env=ENV_SCHEMAS[builder])
+    collector = cfg.get("collector")
+    kind = collector.get("type") if isinstance(collector, Mapping) else None
+    collector_schema = dict(COLLECTOR_SCHEMA, ray=RAY_SCHEMA) if kind == "ray" else COLLECTOR_SCHEMA
+    schema = dict(SCHEMA, loss=LOSS_SCHEMAS[name], env=ENV_SCHEMAS[builder], collector=collector_schema)
     _check_group("", cfg, schema)
 
     # Cross-field checks.
@@ -307,6 +321,20 @@ def validate(cfg: Any) -> dict[str, Any]:
         )
     if col["type"] == "single" and col["num_workers"] != 1:
         _fail("collector.num_workers", col["num_workers"], "1 with collector=single (use collector=multi_sync or multi_async)")
+    if col["type"] == "ray":
+        from torchrl_csac.distributed import ray_available
+
+        if not ray_available():
+            _fail("collector.type", "ray", "an installed Ray: pip install -e '.[scale]'")
+        import torch
+
+        on_cuda = cfg["device"].startswith("cuda") or (cfg["device"] == "auto" and torch.cuda.is_available())
+        if on_cuda and not col["ray"]["gpus_per_worker"]:
+            _fail("collector.ray.gpus_per_worker", 0, "a number > 0 when the policy runs on CUDA (or device=cpu)")
+        shift = (cfg["env"].get("shift") or {}).get("at_frames")
+        if shift is not None and col["ray"]["address"] is not None:
+            _fail("collector.ray.address", col["ray"]["address"],
+                  "null with env.shift (the workers share the shift's frame counter through a local file)")
     if loss_cfg.get("min_alpha") is not None and loss_cfg.get("max_alpha") is not None:
         if loss_cfg["min_alpha"] > loss_cfg["max_alpha"]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")

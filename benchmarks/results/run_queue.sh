@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Runs every line of queue.txt through recipes/train.py, two at a time (one core each), into
+# RUNS_DIR (default runs/results). A run that finished (DONE marker) is skipped, so the queue can be
+# restarted. Common settings: evaluation every 5k frames (5 deterministic episodes), no progress bar.
+set -u
+cd "$(dirname "$0")/../.."
+RUNS_DIR=${RUNS_DIR:-runs/results}
+JOBS=${JOBS:-2}
+mkdir -p "$RUNS_DIR"
+run_one() {
+  name=$1; shift
+  dir=$RUNS_DIR/$name
+  [ -f "$dir/DONE" ] && exit 0
+  rm -rf "$dir"
+  python recipes/train.py "$@" eval.every_frames=5000 progress_bar=false hydra.run.dir="$dir" \
+    >"$RUNS_DIR/$name.log" 2>&1 && touch "$dir/DONE"
+}
+export -f run_one; export RUNS_DIR
+grep -v '^#' benchmarks/results/queue.txt | grep -v '^\s*$' | xargs -P "$JOBS" -L 1 bash -c 'run_one "$@"' _
