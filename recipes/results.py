@@ -3,6 +3,7 @@
     python recipes/results.py outputs/ multirun/2026-01-01_00-00-00 --out benchmarks/results
     python recipes/results.py multirun/ablation --group-by loss.prior_update --out benchmarks/ablation
     python recipes/results.py --from-csv benchmarks/results/curves.csv --out benchmarks/results
+    python recipes/results.py runs/ --max-frames 30000 --out benchmarks/ablation   # first 30k frames
 
 Run folders (``.hydra/config.yaml``) are found recursively; see docs/results.md for the outputs.
 """
@@ -12,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from torchrl_csac.results import EVAL_TAG, discover_runs, read_curves_csv, write_results
+from torchrl_csac.results import EVAL_TAG, discover_runs, read_curves_csv, truncate_runs, write_results
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -21,6 +22,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--out", default="benchmarks/results", help="output folder (default: %(default)s)")
     p.add_argument("--from-csv", help="regenerate from a curves.csv written earlier instead of run folders")
     p.add_argument("--last-k", type=int, default=5, help="final return = mean of the last K evaluations (default: 5)")
+    p.add_argument("--max-frames", type=int, metavar="N",
+                   help="cut every curve at N env frames, e.g. to compare longer runs' first part with an ablation")
     p.add_argument("--metric", default=EVAL_TAG, help="scalar tag of the return (default: %(default)s)")
     p.add_argument("--group-by", action="append", default=[], metavar="FIELD",
                    help="config field added to the algorithm label, e.g. loss.prior_update (repeatable)")
@@ -37,6 +40,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error("--group-by/--env-by apply to run folders; a CSV keeps the labels it was written with")
     if args.last_k < 1:
         p.error("--last-k must be >= 1")
+    if args.max_frames is not None and args.max_frames < 1:
+        p.error("--max-frames must be >= 1")
     return args
 
 
@@ -55,6 +60,9 @@ def main(argv=None) -> int:
                 args.paths, metric=args.metric, group_by=args.group_by, env_by=args.env_by,
                 keep_duplicates=args.keep_duplicates, log=log,
             )
+            write_csv = True
+        if args.max_frames is not None:
+            runs = truncate_runs(runs, args.max_frames)
             write_csv = True
         result = write_results(
             runs, out, metric=args.metric, last_k=args.last_k, reps=args.reps, seed=args.bootstrap_seed,

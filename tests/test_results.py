@@ -285,3 +285,12 @@ def test_resumed_run_appends_a_second_event_file(tmp_path):
     steps, values = R.load_run(run).curves["eval/return"]
     np.testing.assert_array_equal(steps, [10_000, 20_000, 30_000, 40_000])
     np.testing.assert_array_equal(values, [1, 2, 33, 4])
+
+
+def test_max_frames_cuts_every_curve_before_the_final_return(tmp_path):
+    run = make_run(tmp_path / "r", returns=[1.0, 2.0, 3.0, 4.0, 5.0, 600.0], kl=0.5)
+    (cut,) = R.truncate_runs([R.load_run(run)], 45_000)
+    steps, values = cut.curves["eval/return"]
+    assert list(steps) == STEPS[:4] and list(values) == [1.0, 2.0, 3.0, 4.0]
+    assert list(cut.curves["train/kl"][0]) == STEPS[:4]
+    assert R.final_returns([cut], last_k=2)[0] == 3.5  # not touched by the 600 after 45k

@@ -30,7 +30,7 @@ import numpy as np
 
 __all__ = [
     "EVAL_TAG", "KL_TAG", "BETA_TAG", "Run", "GroupSummary",
-    "discover_runs", "load_run", "read_scalars", "dedupe_runs", "protocol_line", "write_runs_csv",
+    "discover_runs", "load_run", "read_scalars", "dedupe_runs", "truncate_runs", "protocol_line", "write_runs_csv",
     "final_returns", "summarize", "iqm_with_ci", "mean_curve",
     "markdown_table", "plot_curves", "write_curves_csv", "read_curves_csv", "write_results",
 ]
@@ -230,6 +230,17 @@ def dedupe_runs(runs: Sequence[Run], *, metric: str = EVAL_TAG, log=print) -> li
         else:
             log(f"duplicate {run.key}: using {other.run_dir}, ignoring {run.run_dir}")
     return sorted(best.values(), key=lambda r: r.key)
+
+
+def truncate_runs(runs: Sequence[Run], max_frames: int) -> list[Run]:
+    """The runs with every curve cut at ``max_frames`` env frames (points after it dropped), so that
+    a longer run's first part compares with shorter runs of the same protocol."""
+    cut = []
+    for run in runs:
+        curves = {tag: (steps[steps <= max_frames], values[steps <= max_frames])
+                  for tag, (steps, values) in run.curves.items()}
+        cut.append(Run(run.env, run.algorithm, run.seed, run.run_dir, curves, dict(run.meta)))
+    return cut
 
 
 def _rank(run: Run, metric: str):
