@@ -189,10 +189,24 @@ def test_kl_is_zero_right_after_the_prior_is_refreshed():
     batch = make_batch(8)
     assert loss(batch)["kl"] > 0
     loss.update_prior()
-    assert loss(batch)["kl"] == 0
+    # A term on its own runs pi_0 on the same rows as pi: exactly 0. forward() runs pi_0 once over
+    # states and next states stacked, whose matmuls may round differently in the last bits.
+    assert loss.actor_loss(batch)[1]["kl"].abs().max() == 0
+    assert loss(batch)["kl"].abs() < 1e-6
     step = make_loss(prior_update="step")
     perturb_prior(step)
-    assert step(batch)["kl"] == 0  # "step" copies the actor before each update: a near no-op
+    assert step(batch)["kl"].abs() < 1e-6  # "step" copies the actor before each update: a near no-op
+
+
+def test_forward_single_prior_pass_matches_the_terms_run_alone():
+    """forward() evaluates pi_0 once on [s; s'] and hands it to both terms; each term run alone
+    evaluates pi_0 itself. The exact KL does not depend on the sampled action, so they agree."""
+    loss = make_loss(prior_update="manual")
+    perturb_prior(loss)
+    batch = make_batch(16)
+    alone = loss.actor_loss(batch.clone())[1]["kl"].mean()
+    torch.testing.assert_close(loss(batch.clone())["kl"], alone, rtol=1e-6, atol=1e-7)
+    assert "_prior_dist_params" not in batch.keys()  # the user's batch is not written to
 
 
 def test_sampled_kl_agrees_with_exact_kl_in_expectation():

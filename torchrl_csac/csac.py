@@ -22,6 +22,7 @@ KL_ESTIMATORS = ("exact", "sample")
 LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
 # Policies whose pre-squash distributions have a closed-form KL in torch.distributions.
 _CLOSED_FORM_KL = (TanhNormal, IndependentNormal, D.Normal)
+_PRIOR = "_prior_dist_params"  # where forward() hands π₀'s loc/scale to the loss terms
 
 
 class CSACLoss(SACLoss):
@@ -255,17 +256,40 @@ class CSACLoss(SACLoss):
         ):
             return self.actor_network.get_dist(tensordict)
 
+    def _attach_prior(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Run π₀ once over the states and next states together (one pass instead of two) and
+        hand its pre-squash loc/scale to the terms in a shallow copy of the batch."""
+        keys = self.actor_network.in_keys
+        states = tensordict.select(*keys, strict=False)
+        next_states = tensordict.get("next").select(*keys, strict=False)
+        with torch.no_grad():
+            prior = _pre_squash(self._policy_dist(torch.cat([states, next_states]), self.prior_actor_network_params))
+        normal = prior.base_dist if isinstance(prior, D.Independent) else prior
+        if type(normal) is not D.Normal:  # another family: each term runs π₀ itself
+            return tensordict
+        (loc, next_loc), (scale, next_scale) = normal.loc.chunk(2), normal.scale.chunk(2)
+        batch = tensordict.batch_size
+        tensordict = tensordict.copy()
+        tensordict.set("next", tensordict.get("next").copy())
+        tensordict.set(_PRIOR, TensorDict({"loc": loc, "scale": scale}, batch))
+        tensordict.set(("next", _PRIOR), TensorDict({"loc": next_loc, "scale": next_scale}, batch))
+        return tensordict
+
     def _sample_with_kl(self, tensordict: TensorDictBase) -> tuple[Tensor, Tensor, Tensor]:
         """Draw a reparameterised action from π(·|s); return it, its log-prob and KL(π‖π₀) at s."""
         dist = self._policy_dist(tensordict, self.actor_network_params)
-        with torch.no_grad():
-            prior = self._policy_dist(
-                tensordict.select(*self.actor_network.in_keys, strict=False),
-                self.prior_actor_network_params,
-            )
+        attached = tensordict.get(_PRIOR, None)
+        if attached is None:
+            with torch.no_grad():
+                prior = _pre_squash(self._policy_dist(
+                    tensordict.select(*self.actor_network.in_keys, strict=False),
+                    self.prior_actor_network_params,
+                ))
+        else:
+            prior = _normal_like(_pre_squash(dist), attached.get("loc"), attached.get("scale"))
         if self.kl_estimator == "exact":
             action, log_prob = compute_rsample_log_prob(dist)
-            kl = D.kl_divergence(_pre_squash(dist), _pre_squash(prior))
+            kl = D.kl_divergence(_pre_squash(dist), prior)
             kl = _sum_rightmost(kl, kl.ndim - log_prob.ndim)  # a plain Normal has per-dim KLs
         elif isinstance(dist, D.TransformedDistribution):
             # Score both policies on the pre-tanh sample: the Jacobians cancel and no atanh is needed.
@@ -275,7 +299,7 @@ class CSACLoss(SACLoss):
             log_prob = base_log_prob - _sum_rightmost(
                 dist.transforms[0].log_abs_det_jacobian(preimage, action), len(dist.event_shape)
             )
-            kl = base_log_prob - prior.base_dist.log_prob(preimage)
+            kl = base_log_prob - prior.log_prob(preimage)
         else:
             action, log_prob = compute_rsample_log_prob(dist)
             kl = log_prob - prior.log_prob(action)
@@ -331,8 +355,9 @@ class CSACLoss(SACLoss):
         if not is_compiling():
             _check_keys(tensordict, self.in_keys)
         self._advance_prior()
-        loss_qvalue, value_metadata = self.qvalue_loss(tensordict)
-        loss_actor, actor_metadata = self.actor_loss(tensordict)
+        batch = self._attach_prior(tensordict)
+        loss_qvalue, value_metadata = self.qvalue_loss(batch)
+        loss_actor, actor_metadata = self.actor_loss(batch)
         log_prob, kl = actor_metadata["log_prob"], actor_metadata["kl"]
         loss_alpha = self._reduce_loss(
             self._alpha_loss(log_prob),
@@ -366,6 +391,14 @@ class CSACLoss(SACLoss):
 def _pre_squash(dist: D.Distribution) -> D.Distribution:
     # tanh and the affine map to the action bounds are one bijection shared by π and π₀.
     return dist.base_dist if isinstance(dist, D.TransformedDistribution) else dist
+
+
+def _normal_like(template: D.Distribution, loc: Tensor, scale: Tensor) -> D.Distribution:
+    # π₀'s pre-squash Normal, with the event dims of π's (both come from the same network).
+    normal = D.Normal(loc, scale, validate_args=False)
+    if isinstance(template, D.Independent):
+        return D.Independent(normal, template.reinterpreted_batch_ndims, validate_args=False)
+    return normal
 
 
 def _sum_rightmost(value: Tensor, dims: int) -> Tensor:
