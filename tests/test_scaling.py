@@ -186,3 +186,21 @@ def test_ray_launcher_sweep_runs_two_jobs(tmp_path):
     assert len(jobs) == 2, jobs
     for job in jobs:
         assert read_run_state(resolve_checkpoint_path(job / "checkpoints"))["frames"] == 400
+
+
+@needs_ray
+@pytest.mark.timeout(300)
+def test_ray_worker_that_cannot_build_its_env_fails_with_the_cause():
+    """The env is built on the worker (a remote node may lack a package the trainer has): its
+    exception comes back as the one-line cause."""
+    from torch import nn
+
+    from torchrl_csac.distributed import CollectorWorkerError, make_ray_collector
+
+    def broken_env():  # defined here, so that it is pickled by value to the worker
+        raise RuntimeError("no MuJoCo on this node")
+
+    cfg = compose("collector=ray", "collector.num_workers=1")
+    collector_cfg = {**cfg.collector, "ray": dict(cfg.collector.ray)}
+    with pytest.raises(CollectorWorkerError, match=r"^collector=ray: a worker failed to start: RuntimeError: no MuJoCo on this node$"):
+        make_ray_collector(collector_cfg, broken_env, nn.Linear(3, 1), total_frames=100, init_random_frames=0, device="cpu")

@@ -16,6 +16,7 @@ raises :class:`CollectorWorkerError` with one line naming the worker.
 from __future__ import annotations
 
 import queue
+import re
 import threading
 import time
 import warnings
@@ -134,6 +135,15 @@ class _Liveness:
                 )
 
 
+def _cause(err) -> str:
+    # Ray's message embeds the worker's traceback: its first exception line is the root cause.
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    for line in lines:
+        if re.match(r"[A-Za-z_][\w.]*(Error|Exception): ", line):
+            return line
+    return lines[-1] if lines else type(err).__name__
+
+
 def _which(workers: list, err) -> str:
     dead = getattr(err, "actor_id", None)
     for i, worker in enumerate(workers):
@@ -156,7 +166,12 @@ class BoundedRayCollector(RayCollector):
     """
 
     def __init__(self, *args, timeout_s: float = 300.0, **kwargs):
-        super().__init__(*args, **kwargs)
+        from ray.exceptions import RayActorError
+
+        try:
+            super().__init__(*args, **kwargs)
+        except RayActorError as err:  # e.g. an env that cannot be built on a worker node
+            raise CollectorWorkerError(f"collector=ray: a worker failed to start: {_cause(err)}") from None
         self.timeout_s = float(timeout_s)
         self._workers = list(self.remote_collectors)  # the collector empties its list on shutdown
         self._liveness: _Liveness | None = None
@@ -202,7 +217,8 @@ class BoundedRayCollector(RayCollector):
         from ray.exceptions import RayActorError
 
         if isinstance(err, RayActorError):
-            raise CollectorWorkerError(f"collector=ray: {_which(self._workers, err)} died") from None
+            how = f"failed: {_cause(err)}" if getattr(err, "actor_init_failed", False) else "died"
+            raise CollectorWorkerError(f"collector=ray: {_which(self._workers, err)} {how}") from None
         # A failed weight push (the transport's socket closed): name the dead worker if any.
         _Liveness(self._workers, self.timeout_s).check(wait_s=5.0)
         raise err
