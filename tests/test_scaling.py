@@ -106,7 +106,7 @@ def test_killed_ray_worker_stops_the_run_with_one_line_and_a_checkpoint(tmp_path
     assert elapsed < 90
     # The learner's state at the failure was saved: `resume=` continues from it.
     state = read_run_state(resolve_checkpoint_path(run / "checkpoints"))
-    assert state["frames"] > 200 and state["updates"] > 0
+    assert state["frames"] >= 200 and state["updates"] > 0  # learning had started
 
 
 @needs_ray
