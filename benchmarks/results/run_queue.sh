@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every line of queue.txt through recipes/train.py, two at a time (one core each), into
-# RUNS_DIR (default runs/results). A run that finished (DONE marker) is skipped, so the queue can be
-# restarted. Common settings: evaluation every 5k frames (5 deterministic episodes), no progress bar.
+# RUNS_DIR (default runs/results). A run that finished (DONE marker) or whose folder is committed
+# in benchmarks/results/runs/ is skipped, so the queue can be restarted, also on a fresh machine. Common settings: evaluation every 5k frames (5 deterministic episodes), no progress bar.
 set -u
 cd "$(dirname "$0")/../.."
 RUNS_DIR=${RUNS_DIR:-runs/results}
@@ -10,7 +10,7 @@ mkdir -p "$RUNS_DIR"
 run_one() {
   name=$1; shift
   dir=$RUNS_DIR/$name
-  [ -f "$dir/DONE" ] && exit 0
+  [ -f "$dir/DONE" ] || [ -d "benchmarks/results/runs/$name" ] && exit 0
   rm -rf "$dir"
   python recipes/train.py "$@" eval.every_frames=5000 progress_bar=false hydra.run.dir="$dir" \
     >"$RUNS_DIR/$name.log" 2>&1 && touch "$dir/DONE"
