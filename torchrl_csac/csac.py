@@ -180,7 +180,10 @@ class CSACLoss(SACLoss):
             loss_function=loss_function,
             skip_done_states=kwargs.get("skip_done_states", False),
         )
-        _check_policy(actor_network, action_spec, kl_estimator)
+        dist_class = _check_policy(actor_network, action_spec, kl_estimator)
+        # forward() stacks pi_0's pass over s and s' when pi_0 is a (squashed) Normal; for another
+        # family that pass would be thrown away, so each term runs pi_0 itself from the start.
+        self._stack_prior = dist_class is None or issubclass(dist_class, _CLOSED_FORM_KL)
         super().__init__(
             actor_network,
             qvalue_network,
@@ -355,7 +358,7 @@ class CSACLoss(SACLoss):
         if not is_compiling():
             _check_keys(tensordict, self.in_keys)
         self._advance_prior()
-        batch = self._attach_prior(tensordict)
+        batch = self._attach_prior(tensordict) if self._stack_prior else tensordict
         loss_qvalue, value_metadata = self.qvalue_loss(batch)
         loss_actor, actor_metadata = self.actor_loss(batch)
         log_prob, kl = actor_metadata["log_prob"], actor_metadata["kl"]
@@ -430,7 +433,8 @@ def _check_arguments(
         raise ValueError("skip_done_states=True is not supported by CSACLoss; allowed: False.")
 
 
-def _check_policy(actor_network, action_spec, kl_estimator) -> None:
+def _check_policy(actor_network, action_spec, kl_estimator) -> type | None:
+    """Raise on a policy CSACLoss cannot use; return its distribution class (``None``: unknown)."""
     spec = action_spec if action_spec is not None else getattr(actor_network, "spec", None)
     if isinstance(spec, Composite):
         keys = getattr(actor_network, "dist_sample_keys", None) or ["action"]
@@ -446,6 +450,7 @@ def _check_policy(actor_network, action_spec, kl_estimator) -> None:
             f"kl_estimator='exact' needs a closed-form KL, which {dist_classes[-1].__name__} has not; "
             f"allowed policies: {[c.__name__ for c in _CLOSED_FORM_KL]}, or kl_estimator='sample'."
         )
+    return dist_classes[-1] if dist_classes else None
 
 
 def _check_keys(tensordict: TensorDictBase, in_keys: list[NestedKey]) -> None:
