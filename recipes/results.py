@@ -3,6 +3,7 @@
     python recipes/results.py outputs/ multirun/2026-01-01_00-00-00 --out benchmarks/results
     python recipes/results.py multirun/ablation --group-by loss.prior_update --out benchmarks/ablation
     python recipes/results.py --from-csv benchmarks/results/curves.csv --out benchmarks/results
+    python recipes/results.py --from-csv benchmarks/results/curves.csv new_runs/ --out benchmarks/results  # add runs
     python recipes/results.py runs/ --max-frames 30000 --out benchmarks/ablation   # first 30k frames
 
 Run folders (``.hydra/config.yaml``) are found recursively; see docs/results.md for the outputs.
@@ -13,14 +14,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from torchrl_csac.results import EVAL_TAG, discover_runs, read_curves_csv, truncate_runs, write_results
+from torchrl_csac.results import (
+    EVAL_TAG, dedupe_runs, discover_runs, read_curves_csv, truncate_runs, write_results,
+)
 
 
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("paths", nargs="*", help="run folders or sweep folders, searched recursively")
     p.add_argument("--out", default="benchmarks/results", help="output folder (default: %(default)s)")
-    p.add_argument("--from-csv", help="regenerate from a curves.csv written earlier instead of run folders")
+    p.add_argument("--from-csv", action="append", default=[], metavar="CSV",
+                   help="a curves.csv written earlier, read instead of or together with run folders (repeatable)")
     p.add_argument("--last-k", type=int, default=5, help="final return = mean of the last K evaluations (default: 5)")
     p.add_argument("--max-frames", type=int, metavar="N",
                    help="cut every curve at N env frames, e.g. to compare longer runs' first part with an ablation")
@@ -34,10 +38,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--reps", type=int, default=50_000, help="bootstrap replications (default: %(default)s)")
     p.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default: 0)")
     args = p.parse_args(argv)
-    if bool(args.paths) == bool(args.from_csv):
-        p.error("give run/sweep folders or --from-csv, not both and not neither")
-    if args.from_csv and (args.group_by or args.env_by):
-        p.error("--group-by/--env-by apply to run folders; a CSV keeps the labels it was written with")
+    if not (args.paths or args.from_csv):
+        p.error("give run/sweep folders, --from-csv, or both")
     if args.last_k < 1:
         p.error("--last-k must be >= 1")
     if args.max_frames is not None and args.max_frames < 1:
@@ -50,20 +52,21 @@ def main(argv=None) -> int:
     log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
     out = Path(args.out)
     try:
-        if args.from_csv:
-            src = Path(args.from_csv)
-            runs = read_curves_csv(src)
-            same = (out / "curves.csv").resolve() == src.resolve()
-            write_csv = not same
-        else:
-            runs = discover_runs(
+        if not args.paths and (args.group_by or args.env_by):
+            log("note: --group-by/--env-by apply to run folders only; a CSV keeps the labels it was written with")
+        runs = [run for src in args.from_csv for run in read_curves_csv(src)]
+        if args.paths:
+            runs += discover_runs(
                 args.paths, metric=args.metric, group_by=args.group_by, env_by=args.env_by,
-                keep_duplicates=args.keep_duplicates, log=log,
+                keep_duplicates=True, log=log,
             )
-            write_csv = True
+        if not args.keep_duplicates:
+            runs = dedupe_runs(runs, metric=args.metric, log=log)
         if args.max_frames is not None:
             runs = truncate_runs(runs, args.max_frames)
-            write_csv = True
+        # Regenerating from one CSV into its own folder leaves that CSV as it is.
+        write_csv = not (len(args.from_csv) == 1 and not args.paths and args.max_frames is None
+                         and (out / "curves.csv").resolve() == Path(args.from_csv[0]).resolve())
         result = write_results(
             runs, out, metric=args.metric, last_k=args.last_k, reps=args.reps, seed=args.bootstrap_seed,
             write_csv=write_csv,

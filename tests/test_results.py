@@ -245,6 +245,16 @@ def test_outputs_pngs_and_csv_round_trip(five_seeds, tmp_path):
     assert [float(s["iqm"]) for s in summary if s["algorithm"] == "csac" and s["env"] == "HalfCheetah-v4"] == [3.0]
 
 
+def _load_cli():
+    """recipes/results.py as a module, to call its main() in-process (saves an interpreter start)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("results_cli", CLI)
+    cli = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cli)
+    return cli
+
+
 def test_command_line_runs_and_from_csv(five_seeds, tmp_path, capsys):
     out = tmp_path / "cli"
     cmd = [sys.executable, str(CLI), str(five_seeds), "--out", str(out), "--last-k", "5", "--reps", "1000"]
@@ -256,19 +266,38 @@ def test_command_line_runs_and_from_csv(five_seeds, tmp_path, capsys):
     (out / "results.md").unlink()
     (out / "curves_HalfCheetah-v4.png").unlink()
     # --from-csv, and a bad path, in-process (the same main(); saves two interpreter starts).
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("results_cli", CLI)
-    cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cli)
+    cli = _load_cli()
     assert cli.main(["--from-csv", str(out / "curves.csv"), "--out", str(out), "--reps", "1000"]) == 0
     assert (out / "results.md").read_text() == table
     assert (out / "curves.csv").read_text() == csv_text  # not rewritten in place
     assert (out / "curves_HalfCheetah-v4.png").read_bytes()[:8] == PNG_MAGIC
     assert cli.main([str(tmp_path / "nope"), "--out", str(out)]) == 2
     assert "no such run" in capsys.readouterr().err
+    assert cli.main(["--from-csv", str(out / "curves.csv"), "--group-by", "loss.beta", "--out", str(out),
+                     "--reps", "1000"]) == 0
+    assert "keeps the labels" in capsys.readouterr().err  # a CSV's labels are fixed
+    assert (out / "results.md").read_text() == table
     with pytest.raises(SystemExit):
-        cli.main([str(five_seeds), "--from-csv", str(out / "curves.csv")])
+        cli.main(["--out", str(out)])  # nothing to read
+
+
+def test_from_csv_and_new_run_folders_merge_into_one_table(five_seeds, tmp_path, capsys):
+    """Earlier results kept only as a CSV plus new run folders: one table, the new seed added, and a
+    run present in both counted once."""
+    cli = _load_cli()
+    old = tmp_path / "old"
+    assert cli.main([str(five_seeds), "--out", str(old), "--reps", "1000"]) == 0
+    new = tmp_path / "new"
+    make_run(new / "sac_seed3", loss="sac", seed=3, returns=flat(40))
+    out = tmp_path / "merged"
+    again = five_seeds / "HalfCheetah-v4" / "sac" / "seed0_2026"  # already in the CSV
+    assert cli.main(["--from-csv", str(old / "curves.csv"), str(new), str(again), "--out", str(out),
+                     "--reps", "1000"]) == 0
+    assert "| HalfCheetah-v4 | sac | 4 |" in capsys.readouterr().out
+    runs = R.read_curves_csv(out / "curves.csv")
+    sac = sorted(r.seed for r in runs if r.algorithm == "sac")
+    assert sac == [0, 1, 2, 3]
+    assert R.final_returns([r for r in runs if r.algorithm == "sac" and r.seed == 3], last_k=1).tolist() == [40.0]
 
 
 def test_resumed_run_appends_a_second_event_file(tmp_path):

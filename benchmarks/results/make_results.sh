@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Copies the finished runs (DONE marker) of run_queue.sh from RUNS_DIR into
 # benchmarks/results/runs/ (their .hydra config and TensorBoard events only: small files), then
-# regenerates the three result sets from those folders with the results tool.
+# regenerates the three result sets with the results tool from those folders together with each
+# set's committed curves.csv (which alone holds the runs of sessions whose folders were not kept).
 set -eu
 shopt -s nullglob
 cd "$(dirname "$0")/../.."
@@ -14,16 +15,20 @@ for d in "$RUNS_DIR"/*/; do
   cp -r "$d/.hydra" "$d/tb" "$OUT/runs/$name/"
 done
 R=$OUT/runs
-main=($R/halfcheetah_* $R/hopper_*)
-ablation=($R/ablation_* $R/halfcheetah_csac_seed0 $R/halfcheetah_sac_seed0)
-shift_runs=($R/shift_*)
+# results.py <set> <run folders...> [options]: the set's own CSV (if any) plus the given folders.
+results() {
+  set_name=$1; shift
+  inputs=()
+  [ -f "$OUT/$set_name/curves.csv" ] && inputs+=(--from-csv "$OUT/$set_name/curves.csv")
+  while [ $# -gt 0 ] && [ "${1#--}" = "$1" ]; do inputs+=("$1"); shift; done
+  [ ${#inputs[@]} -gt 0 ] || return 0
+  python recipes/results.py "${inputs[@]}" "$@" --out "$OUT/$set_name"
+}
 # CSAC vs SAC at 100k frames: final return = mean of the evaluations at 90k, 95k and 100k.
-[ ${#main[@]} -gt 0 ] && python recipes/results.py "${main[@]}" --last-k 3 --out $OUT/main
+results main $R/halfcheetah_* $R/hopper_* --last-k 3
 # Prior schedule and beta on HalfCheetah, first 30k frames (the main seed-0 runs cut at 30k):
 # final return = mean of the evaluations at 25k and 30k.
-[ ${#ablation[@]} -gt 2 ] && python recipes/results.py "${ablation[@]}" --group-by loss.prior_update \
-  --group-by loss.beta --max-frames 30000 --last-k 2 --out $OUT/ablation
+results ablation $R/ablation_* $R/halfcheetah_*_seed0 --group-by loss.prior_update --group-by loss.beta \
+  --max-frames 30000 --last-k 2
 # Friction x2.5 from 25k frames, 50k frames: final return = mean of the evaluations at 45k and 50k.
-[ ${#shift_runs[@]} -gt 0 ] && python recipes/results.py "${shift_runs[@]}" --env-by env.shift.at_frames \
-  --last-k 2 --out $OUT/shift
-exit 0
+results shift $R/shift_* --env-by env.shift.at_frames --last-k 2

@@ -10,7 +10,10 @@ mkdir -p "$RUNS_DIR"
 run_one() {
   name=$1; shift
   dir=$RUNS_DIR/$name
+  # Done already: finished here, committed as a folder, or (runs from before the folders were
+  # committed) listed in a committed runs.csv.
   [ -f "$dir/DONE" ] || [ -d "benchmarks/results/runs/$name" ] && exit 0
+  grep -qs "benchmarks/results/runs/$name," benchmarks/results/*/runs.csv && exit 0
   rm -rf "$dir"
   python recipes/train.py "$@" eval.every_frames=5000 progress_bar=false hydra.run.dir="$dir" \
     >"$RUNS_DIR/$name.log" 2>&1 && touch "$dir/DONE"
