@@ -77,6 +77,7 @@ BAD = [
     ("device=tpu", "device='tpu'", "'auto', 'cpu'"),
     ("compile.mode=fast", "compile.mode", "'default'"),
     ("compile.cudagraphs=true", "compile.cudagraphs", "device=cuda"),
+    ("compile.enabled=true loss.deactivate_vmap=true", "loss.deactivate_vmap=True", "false or null with compile.enabled"),
     ("env.version=v99", "HalfCheetah-v99", "HalfCheetah-v4"),
     ("eval.episodes=-1", "eval.episodes", ">= 0"),
     ("optim.lr_actor=0", "optim.lr_actor=0", "(0.0, inf)"),
@@ -104,6 +105,15 @@ def test_bad_values_raise_one_line_naming_the_key(override, key, allowed):
     message = str(info.value)
     assert "\n" not in message
     assert key in message and allowed in message, message
+
+
+@pytest.mark.parametrize("loss", ["csac", "sac", "td3"])
+def test_critic_loop_by_default_in_eager_and_vmap_when_compiled(loss):
+    """``loss.deactivate_vmap=null`` loops over the critics in eager (faster on CPU) and vmaps them
+    under torch.compile (TorchRL's loop makes the compiled update recompile at every step)."""
+    assert validate(compose(f"loss={loss}"))["loss"]["deactivate_vmap"] is True
+    assert validate(compose(f"loss={loss}", "compile.enabled=true"))["loss"]["deactivate_vmap"] is False
+    assert validate(compose(f"loss={loss}", "loss.deactivate_vmap=false"))["loss"]["deactivate_vmap"] is False
 
 
 def test_bad_type_for_a_loss_option():

@@ -79,11 +79,13 @@ def test_async_workers_receive_trained_weights(kind):
 @pytest.mark.parametrize("loss_name", ["csac", "sac"])
 def test_compiled_update_matches_eager(loss_name):
     """``compile.enabled=true`` wraps the same update in ``torch.compile``: same losses, same
-    weights after a few steps (inductor draws random numbers like eager with fallback_random)."""
+    weights after a few steps (inductor draws random numbers like eager with fallback_random),
+    and no recompilation after the first step."""
+    import torch._dynamo.config as dynamo_config
     import torch._inductor.config as inductor_config
 
     env = make_env(PENDULUM)
-    cfg = validate(compose("env=pendulum", f"loss={loss_name}", "network.hidden_sizes=[16,16]"))
+    cfg = validate(compose("env=pendulum", f"loss={loss_name}", "network.hidden_sizes=[16,16]", "compile.enabled=true"))
     torch.manual_seed(0)
     actor, qvalue, _ = make_actor_critic(SMALL_NET, env)
     data = env.rollout(300, break_when_any_done=False)
@@ -95,7 +97,7 @@ def test_compiled_update_matches_eager(loss_name):
     (eager_loss, eager), (comp_loss, compiled) = modules
     comp_loss.load_state_dict(eager_loss.state_dict())
     compiled = torch.compile(compiled)
-    old = inductor_config.fallback_random
+    old = inductor_config.fallback_random, dynamo_config.error_on_recompile
     inductor_config.fallback_random = True
     try:
         for step in range(3):
@@ -103,11 +105,12 @@ def test_compiled_update_matches_eager(loss_name):
             torch.manual_seed(step)
             out_e = eager(batch.clone())
             torch.manual_seed(step)
+            dynamo_config.error_on_recompile = step > 0  # the first step compiles; later ones reuse it
             out_c = compiled(batch.clone())
             for key in out_e.keys():
                 torch.testing.assert_close(out_c[key], out_e[key], rtol=1e-4, atol=1e-5, msg=key)
     finally:
-        inductor_config.fallback_random = old
+        inductor_config.fallback_random, dynamo_config.error_on_recompile = old
     sd_e, sd_c = eager_loss.state_dict(), comp_loss.state_dict()
     for key in sd_e:
         torch.testing.assert_close(sd_c[key], sd_e[key], rtol=1e-4, atol=1e-5, msg=key)

@@ -109,7 +109,7 @@ _COMMON_LOSS = {
     "num_qvalue_nets": integer(1),
     "loss_function": one_of("l1", "l2", "smooth_l1"),
     "target_update_eps": number(0.0, 1.0, hi_open=True),
-    "deactivate_vmap": boolean,
+    "deactivate_vmap": optional(boolean),  # null: resolved by validate() from compile.enabled
     "extra_kwargs": lambda v: None if isinstance(v, Mapping) else "a mapping of extra constructor arguments",
 }
 _SAC_LOSS = {
@@ -340,6 +340,13 @@ def validate(cfg: Any) -> dict[str, Any]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
     if loss_cfg["name"] == "csac" and loss_cfg["target_kl"] is not None and loss_cfg["beta"] <= 0:
         _fail("loss.beta", loss_cfg["beta"], "a number > 0 when loss.target_kl is set (beta adapts in log space)")
+    # TorchRL's critic loop (deactivate_vmap) re-registers TensorDict pytree nodes on every call,
+    # which fails a torch.compile guard: the compiled update would recompile at every step.
+    if loss_cfg["deactivate_vmap"] is None:
+        loss_cfg["deactivate_vmap"] = not cfg["compile"]["enabled"]
+    elif loss_cfg["deactivate_vmap"] and cfg["compile"]["enabled"]:
+        _fail("loss.deactivate_vmap", True,
+              "false or null with compile.enabled=true (TorchRL's critic loop recompiles the update at every step)")
     if cfg["compile"]["cudagraphs"] and not str(cfg["device"]).startswith("cuda"):
         _fail("compile.cudagraphs", True, "false unless device=cuda")
     if cfg["device"].startswith("cuda"):

@@ -11,5 +11,5 @@ min_alpha: null
 max_alpha: null
 fixed_alpha: false
 target_entropy: auto
-deactivate_vmap: true         # loop over the critics instead of vmap: ~8% faster updates on CPU
+deactivate_vmap: null         # null: loop over the critics in eager (~8% faster on CPU), vmap when compiled
 extra_kwargs: {}

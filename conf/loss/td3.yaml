@@ -10,5 +10,5 @@ policy_noise: 0.2             # target policy smoothing noise
 noise_clip: 0.5
 exploration_noise: 0.1        # std of the Gaussian noise added to collected actions
 policy_delay: 2               # actor and target updates every policy_delay critic updates
-deactivate_vmap: true         # loop over the critics instead of vmap: ~8% faster updates on CPU
+deactivate_vmap: null         # null: loop over the critics in eager (~8% faster on CPU), vmap when compiled
 extra_kwargs: {}
