@@ -126,11 +126,11 @@ class _Liveness:
                 try:
                     ray.get(ref)
                 except RayActorError:
-                    raise CollectorWorkerError(f"collector=ray: worker {i} of {len(self.workers)} died") from None
+                    raise CollectorWorkerError(f"collector=ray: {_worker_name(i, self.workers)} died") from None
                 self.probes[i] = self._probe(self.workers[i])
             elif time.monotonic() - sent > self.timeout_s:
                 raise CollectorWorkerError(
-                    f"collector=ray: worker {i} of {len(self.workers)} has not answered for "
+                    f"collector=ray: {_worker_name(i, self.workers)} has not answered for "
                     f"collector.ray.timeout_s={self.timeout_s:g} s (hung or unreachable)"
                 )
 
@@ -144,11 +144,17 @@ def _cause(err) -> str:
     return lines[-1] if lines else type(err).__name__
 
 
+def _worker_name(i: int, workers: list) -> str:
+    return f"worker {i} of {len(workers)}"
+
+
 def _which(workers: list, err) -> str:
+    """The worker a Ray error names (by its actor id), or "one of the N workers"."""
     dead = getattr(err, "actor_id", None)
-    for i, worker in enumerate(workers):
-        if dead is not None and worker._actor_id.hex() == dead:
-            return f"worker {i} of {len(workers)}"
+    if dead is not None:
+        for i, worker in enumerate(workers):
+            if worker._actor_id.hex() == dead:
+                return _worker_name(i, workers)
     return f"one of the {len(workers)} workers"
 
 
