@@ -293,7 +293,9 @@ def test_from_csv_and_new_run_folders_merge_into_one_table(five_seeds, tmp_path,
     again = five_seeds / "HalfCheetah-v4" / "sac" / "seed0_2026"  # already in the CSV
     assert cli.main(["--from-csv", str(old / "curves.csv"), str(new), str(again), "--out", str(out),
                      "--reps", "1000"]) == 0
-    assert "| HalfCheetah-v4 | sac | 4 |" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "| HalfCheetah-v4 | sac | 4 |" in captured.out
+    assert "duplicate" not in captured.err  # the same folder from the CSV and its events: one run
     runs = R.read_curves_csv(out / "curves.csv")
     sac = sorted(r.seed for r in runs if r.algorithm == "sac")
     assert sac == [0, 1, 2, 3]

@@ -219,15 +219,17 @@ def discover_runs(
 
 def dedupe_runs(runs: Sequence[Run], *, metric: str = EVAL_TAG, log=print) -> list[Run]:
     """One run per (env, algorithm, seed): the one that reached the most env frames (then the most
-    evaluations, then the last folder name, i.e. the latest Hydra timestamp)."""
+    evaluations, then the last folder name, i.e. the latest Hydra timestamp). The same folder read
+    twice (from a CSV and from its events) is one run, kept without a note."""
     best: dict[tuple, Run] = {}
     for run in runs:
         other = best.get(run.key)
+        same_folder = other is not None and other.run_dir == run.run_dir
         if other is None or _rank(run, metric) > _rank(other, metric):
-            if other is not None:
+            if other is not None and not same_folder:
                 log(f"duplicate {run.key}: using {run.run_dir}, ignoring {other.run_dir}")
             best[run.key] = run
-        else:
+        elif not same_folder:
             log(f"duplicate {run.key}: using {other.run_dir}, ignoring {run.run_dir}")
     return sorted(best.values(), key=lambda r: r.key)
 
