@@ -195,7 +195,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                     break
                 batch = batch.reshape(-1)
                 # The buffer keeps only what the loss reads: fewer keys make every sample and
-                # every TensorDict op in the update cheaper (~3 % per frame).
+                # every TensorDict op in the update cheaper.
                 replay_buffer.extend(batch.select(*loss_module.in_keys))
                 frames = run_state["frames"] = frames + batch.numel()
                 metrics.add_episodes(batch)
