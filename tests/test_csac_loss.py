@@ -8,9 +8,12 @@ import math
 
 import pytest
 import torch
+import torch.distributions as D
 from tensordict import TensorDict
+from tensordict.nn import NormalParamExtractor, TensorDictModule
+from torch import nn
 from torchrl.data import Bounded, Categorical, OneHot
-from torchrl.modules import ProbabilisticActor, TanhNormal, TruncatedNormal
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, TruncatedNormal
 from torchrl.objectives import HardUpdate, SACLoss, SoftUpdate, ValueEstimators
 
 import torchrl_csac.csac
@@ -207,6 +210,56 @@ def test_forward_single_prior_pass_matches_the_terms_run_alone():
     alone = loss.actor_loss(batch.clone())[1]["kl"].mean()
     torch.testing.assert_close(loss(batch.clone())["kl"], alone, rtol=1e-6, atol=1e-7)
     assert "_prior_dist_params" not in batch.keys()  # the user's batch is not written to
+
+
+def test_direct_prior_pass_gives_the_same_normal_as_the_actors_own_distribution():
+    """The common actor layout runs pi_0's network on tensors; it must give the very loc/scale
+    that the actor's get_dist would, including a recipe-style actor (biased softplus, box bounds)."""
+    recipe_like = ProbabilisticActor(
+        TensorDictModule(
+            nn.Sequential(MLP(N_OBS, 2 * N_ACT, num_cells=[16], activation_class=nn.ReLU),
+                          NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4)),
+            in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"], spec=Bounded(-2, 3, (N_ACT,)), distribution_class=TanhNormal,
+        distribution_kwargs={"low": torch.full((N_ACT,), -2.0), "high": torch.full((N_ACT,), 3.0), "tanh_loc": False},
+    )
+    for actor in (make_actor(), recipe_like):
+        loss = CSACLoss(actor, make_qvalue(), prior_update="manual")
+        assert loss._direct_prior is not None
+        perturb_prior(loss)
+        batch = make_batch(2, 5)
+        direct = loss._prior_loc_scale(batch)
+        loss._direct_prior = None
+        general = loss._prior_loc_scale(batch)
+        for got, expected in zip(direct, general):
+            assert torch.equal(got, expected)
+
+
+def test_direct_prior_pass_is_skipped_when_the_distribution_transforms_its_loc():
+    actor = make_actor()
+    actor.module[-1].distribution_kwargs["tanh_loc"] = True
+    assert CSACLoss(actor, make_qvalue())._direct_prior is None
+
+
+@pytest.mark.parametrize("prior_shape", [(6, 3), (1, 3)], ids=["same-shape", "broadcast-prior"])
+def test_closed_form_kl_and_its_hand_written_gradient_match_torch_distributions(prior_shape):
+    from torchrl_csac.csac import _exact_kl, _NormalKL
+
+    gen = torch.Generator().manual_seed(0)
+    loc = torch.randn(6, 3, generator=gen, dtype=torch.double, requires_grad=True)
+    scale = (torch.rand(6, 3, generator=gen, dtype=torch.double) + 0.2).requires_grad_()
+    prior_loc = torch.randn(*prior_shape, generator=gen, dtype=torch.double, requires_grad=True)
+    prior_scale = (torch.rand(*prior_shape, generator=gen, dtype=torch.double) + 0.2).requires_grad_()
+    args = (loc, scale, prior_loc, prior_scale)
+    assert torch.autograd.gradcheck(lambda *a: _NormalKL.apply(*a, 1), args)
+    independent = [D.Independent(D.Normal(m, s), 1) for m, s in ((loc, scale), (prior_loc, prior_scale))]
+    expected = D.kl_divergence(*independent)
+    got = _exact_kl(*independent, batch_dims=1)
+    torch.testing.assert_close(got, expected)
+    for g, e in zip(torch.autograd.grad(got.sum(), args), torch.autograd.grad(expected.sum(), args)):
+        torch.testing.assert_close(g, e)
+    # a plain (not Independent) Normal policy: per-dim KLs summed to one per state
+    torch.testing.assert_close(_exact_kl(D.Normal(loc, scale), D.Normal(prior_loc, prior_scale), 1), expected)
 
 
 def test_sampled_kl_agrees_with_exact_kl_in_expectation():

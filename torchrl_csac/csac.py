@@ -196,6 +196,7 @@ class CSACLoss(SACLoss):
             **kwargs,
         )
         device = self.log_alpha.device
+        self._direct_prior = _DirectPrior.find(self.actor_network) if self._stack_prior else None
         self.prior_update = prior_update
         self.kl_estimator = kl_estimator
         self.prior_period = prior_period
@@ -259,18 +260,35 @@ class CSACLoss(SACLoss):
         ):
             return self.actor_network.get_dist(tensordict)
 
+    def _prior_loc_scale(self, tensordict: TensorDictBase) -> tuple[Tensor, Tensor] | None:
+        """π₀'s pre-squash Normal (loc, scale) over the states and next states stacked [s; s'],
+        or ``None`` when π₀ is not a (squashed) Normal."""
+        next_td = tensordict.get("next")
+        direct = self._direct_prior
+        with torch.no_grad():
+            if direct is not None:
+                # The common actor (one parameter network, then a Normal-family distribution with
+                # untransformed loc/scale): call the network on tensors and skip the TensorDict
+                # and distribution plumbing, a third of this pass's cost in eager mode.
+                inputs = [torch.cat([tensordict.get(k), next_td.get(k)]) for k in direct.module.in_keys]
+                with self.prior_actor_network_params.get(direct.params_key).to_module(
+                    direct.module.module, preserve_module_state=False
+                ):
+                    outputs = dict(zip(direct.module.out_keys, direct.module.module(*inputs)))
+                return outputs[direct.loc_key], outputs[direct.scale_key]
+            keys = self.actor_network.in_keys
+            states = torch.cat([tensordict.select(*keys, strict=False), next_td.select(*keys, strict=False)])
+            prior = _pre_squash(self._policy_dist(states, self.prior_actor_network_params))
+        normal = prior.base_dist if isinstance(prior, D.Independent) else prior
+        return (normal.loc, normal.scale) if type(normal) is D.Normal else None
+
     def _attach_prior(self, tensordict: TensorDictBase) -> TensorDictBase:
         """Run π₀ once over the states and next states together (one pass instead of two) and
         hand its pre-squash loc/scale to the terms in a shallow copy of the batch."""
-        keys = self.actor_network.in_keys
-        states = tensordict.select(*keys, strict=False)
-        next_states = tensordict.get("next").select(*keys, strict=False)
-        with torch.no_grad():
-            prior = _pre_squash(self._policy_dist(torch.cat([states, next_states]), self.prior_actor_network_params))
-        normal = prior.base_dist if isinstance(prior, D.Independent) else prior
-        if type(normal) is not D.Normal:  # another family: each term runs π₀ itself
+        prior = self._prior_loc_scale(tensordict)
+        if prior is None:  # another family: each term runs π₀ itself
             return tensordict
-        (loc, next_loc), (scale, next_scale) = normal.loc.chunk(2), normal.scale.chunk(2)
+        (loc, next_loc), (scale, next_scale) = prior[0].chunk(2), prior[1].chunk(2)
         batch = tensordict.batch_size
         tensordict = tensordict.copy()
         tensordict.set("next", tensordict.get("next").copy())
@@ -292,8 +310,7 @@ class CSACLoss(SACLoss):
             prior = _normal_like(_pre_squash(dist), attached.get("loc"), attached.get("scale"))
         if self.kl_estimator == "exact":
             action, log_prob = compute_rsample_log_prob(dist)
-            kl = D.kl_divergence(_pre_squash(dist), prior)
-            kl = _sum_rightmost(kl, kl.ndim - log_prob.ndim)  # a plain Normal has per-dim KLs
+            kl = _exact_kl(_pre_squash(dist), prior, batch_dims=log_prob.ndim)
         elif isinstance(dist, D.TransformedDistribution):
             # Score both policies on the pre-tanh sample: the Jacobians cancel and no atanh is needed.
             preimage = dist.base_dist.rsample()
@@ -391,6 +408,39 @@ class CSACLoss(SACLoss):
         return td_out
 
 
+@dataclass(frozen=True)
+class _DirectPrior:
+    """Where π₀'s Normal parameters come from in the common actor layout:
+    ``ProbabilisticTensorDictSequential(TensorDictModule(net), <Normal-family distribution>)``."""
+
+    module: TensorDictModule  # the parameter network, whose loc/scale the distribution takes as is
+    params_key: tuple[str, ...]  # its parameters inside the actor's parameter TensorDict
+    loc_key: NestedKey
+    scale_key: NestedKey
+
+    @classmethod
+    def find(cls, actor_network) -> _DirectPrior | None:
+        modules = list(getattr(actor_network, "module", ()))
+        if not isinstance(actor_network, ProbabilisticTensorDictSequential) or len(modules) != 2:
+            return None
+        net, dist = modules
+        kwargs = dict(getattr(dist, "distribution_kwargs", None) or {})
+        if (
+            type(net) is not TensorDictModule
+            or net._kwargs is not None
+            or net.method is not None
+            or net.method_kwargs
+            or getattr(dist, "distribution_class", None) not in (TanhNormal, IndependentNormal, D.Normal)
+            or kwargs.get("tanh_loc", False)
+        ):
+            return None
+        inputs = dict(zip(dist.dist_keys, dist.in_keys))
+        if set(inputs) != {"loc", "scale"} or not all(key in net.out_keys for key in inputs.values()):
+            return None
+        name = next(name for name, module in actor_network.named_modules() if module is net)
+        return cls(net, (*name.split("."), "module"), inputs["loc"], inputs["scale"])
+
+
 def _pre_squash(dist: D.Distribution) -> D.Distribution:
     # tanh and the affine map to the action bounds are one bijection shared by π and π₀.
     return dist.base_dist if isinstance(dist, D.TransformedDistribution) else dist
@@ -402,6 +452,52 @@ def _normal_like(template: D.Distribution, loc: Tensor, scale: Tensor) -> D.Dist
     if isinstance(template, D.Independent):
         return D.Independent(normal, template.reinterpreted_batch_ndims, validate_args=False)
     return normal
+
+
+def _exact_kl(dist: D.Distribution, prior: D.Distribution, batch_dims: int) -> Tensor:
+    """KL(π‖π₀) per state: summed over the action dims, whether π is Normal or Independent(Normal)."""
+    normal, prior_normal = (d.base_dist if isinstance(d, D.Independent) else d for d in (dist, prior))
+    if type(normal) is D.Normal and type(prior_normal) is D.Normal:
+        return _NormalKL.apply(normal.loc, normal.scale, prior_normal.loc, prior_normal.scale, batch_dims)
+    kl = D.kl_divergence(dist, prior)
+    return _sum_rightmost(kl, kl.ndim - batch_dims)
+
+
+class _NormalKL(torch.autograd.Function):
+    r"""Closed-form :math:`\mathrm{KL}(\mathcal N(\mu, \sigma) \| \mathcal N(\mu_0, \sigma_0))`, summed over
+    the dims after the first ``batch_dims``, with its gradient written out:
+    :math:`\partial_\mu = (\mu - \mu_0)/\sigma_0^2`, :math:`\partial_\sigma = \sigma/\sigma_0^2 - 1/\sigma`.
+
+    One autograd node instead of the dozen that ``torch.distributions`` records: in eager mode the
+    KL's backward was a fifth of what CSAC adds to a SAC update.
+    """
+
+    @staticmethod
+    def forward(ctx, loc, scale, prior_loc, prior_scale, batch_dims):
+        ratio = scale / prior_scale
+        z = (loc - prior_loc) / prior_scale
+        var_ratio = ratio.pow(2)
+        kl = 0.5 * (var_ratio + z.pow(2) - 1 - var_ratio.log())  # torch.distributions' formula
+        ctx.save_for_backward(ratio, z, prior_scale)
+        ctx.shapes = (loc.shape, scale.shape, prior_loc.shape, prior_scale.shape)
+        return _sum_rightmost(kl, kl.ndim - batch_dims)
+
+    @staticmethod
+    def backward(ctx, grad):
+        ratio, z, prior_scale = ctx.saved_tensors
+        grad = grad.reshape(grad.shape + (1,) * (z.ndim - grad.ndim)) / prior_scale
+        grad_loc = grad * z  # dKL/dμ = z / σ₀
+        grad_scale = grad * (ratio - ratio.reciprocal())  # dKL/dσ = (σ/σ₀ − σ₀/σ) / σ₀
+        grads = [grad_loc, grad_scale, None, None, None]
+        needs = ctx.needs_input_grad
+        if needs[2]:
+            grads[2] = -grad_loc
+        if needs[3]:
+            grads[3] = -grad * (ratio.pow(2) + z.pow(2) - 1)  # dKL/dσ₀ = (1 − σ²/σ₀² − z²) / σ₀
+        return tuple(
+            g if g is None or g.shape == shape else g.sum_to_size(shape)
+            for g, shape in zip(grads, (*ctx.shapes, None))
+        )
 
 
 def _sum_rightmost(value: Tensor, dims: int) -> Tensor:
