@@ -1,8 +1,11 @@
 """Time one update (forward + backward + Adam step + target update) of CSACLoss vs TorchRL's SACLoss.
 
-HalfCheetah sizes (17 observations, 6 actions), 2x256 MLPs, batch 256, two critics. Both losses are
-timed side by side in one process: their repeats are interleaved so that machine noise hits both,
-and each figure is the median over repeats. The FLOPs of one update are counted with
+HalfCheetah sizes (17 observations, 6 actions), the recipe's networks (2x256 ReLU MLPs, a TanhNormal
+actor with a biased-softplus scale, as torchrl_csac.models builds them), batch 256, two critics.
+Both losses are timed side by side in one process: their repeats are interleaved so that machine
+noise hits both, and each figure is the median over repeats. Eager rows run the critics both ways
+TorchRL offers: ``vmap`` (SACLoss's default) and ``loop`` (``deactivate_vmap=True``, the recipe's
+eager default); compiled rows use ``vmap`` (the loop recompiles at every call under torch.compile). The FLOPs of one update are counted with
 torch.utils.flop_counter.FlopCounterMode and divided by the dense-matmul rate measured in the same
 run to give the update's physical bound on this CPU.
 
@@ -33,12 +36,18 @@ warnings.filterwarnings("ignore", category=UserWarning)
 
 
 def make_networks():
-    actor = ProbabilisticActor(
-        TensorDictModule(nn.Sequential(MLP(N_OBS, 2 * N_ACT, num_cells=CELLS), NormalParamExtractor()),
-                         in_keys=["observation"], out_keys=["loc", "scale"]),
-        in_keys=["loc", "scale"], spec=Bounded(-1, 1, (N_ACT,)), distribution_class=TanhNormal,
+    body = nn.Sequential(
+        MLP(N_OBS, 2 * N_ACT, num_cells=CELLS, activation_class=nn.ReLU),
+        NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),
     )
-    qvalue = ValueOperator(MLP(N_OBS + N_ACT, 1, num_cells=CELLS), in_keys=["observation", "action"])
+    low, high = -torch.ones(N_ACT), torch.ones(N_ACT)
+    actor = ProbabilisticActor(
+        TensorDictModule(body, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"], spec=Bounded(low, high, (N_ACT,)), distribution_class=TanhNormal,
+        distribution_kwargs={"low": low, "high": high, "tanh_loc": False},
+    )
+    qvalue = ValueOperator(MLP(N_OBS + N_ACT, 1, num_cells=CELLS, activation_class=nn.ReLU),
+                           in_keys=["observation", "action"])
     return actor, qvalue
 
 
@@ -52,9 +61,9 @@ def make_batch():
     }, [BATCH])
 
 
-def make_update(loss_cls, compiled: bool):
+def make_update(loss_cls, compiled: bool, loop_critics: bool = False):
     actor, qvalue = make_networks()
-    loss = loss_cls(actor, qvalue, loss_function="l2")
+    loss = loss_cls(actor, qvalue, loss_function="l2", deactivate_vmap=loop_critics)
     loss.make_value_estimator(gamma=0.99)
     updater = SoftUpdate(loss, eps=0.995)
     optim = torch.optim.Adam(loss.parameters(), lr=3e-4)
@@ -127,12 +136,12 @@ def main():
     print(f"torch {torch.__version__}, {platform.processor() or platform.machine()}, "
           f"{torch.get_num_threads()} default threads; batch {BATCH}, 2x256 MLPs, HalfCheetah sizes")
     batch = make_batch()
-    modes = [False] if args.no_compile else [False, True]
-    header = f"{'mode':9s}{'threads':>8s}{'SAC ms':>9s}{'CSAC ms':>9s}{'CSAC/SAC':>10s}" \
-             f"{'SAC GF':>8s}{'CSAC GF':>9s}{'matmul GF/s':>13s}{'SAC/bound':>11s}{'CSAC/bound':>11s}"
+    header = f"{'mode':9s}{'critics':>8s}{'threads':>8s}{'SAC ms':>9s}{'CSAC ms':>9s}{'CSAC/SAC':>10s}" \
+             f"{'SAC GF':>8s}{'CSAC GF':>9s}{'GF ratio':>9s}{'matmul GF/s':>13s}{'SAC/bound':>11s}{'CSAC/bound':>11s}"
     print(header)
-    for compiled in modes:
-        updates = {name: make_update(cls, compiled) for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss))}
+    configs = [(False, False), (False, True)] + ([] if args.no_compile else [(True, False)])
+    for compiled, loop in configs:
+        updates = {name: make_update(cls, compiled, loop) for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss))}
         flops = {name: update_flops(step, batch) for name, (_, step) in updates.items()}
         for threads in (1, 2):
             torch.set_num_threads(threads)
@@ -146,14 +155,16 @@ def main():
             rate = matmul_rate()
             bound = {name: flops[name] / rate for name in updates}
             print(
-                f"{'compiled' if compiled else 'eager':9s}{threads:>8d}{med['SAC'] * 1e3:>9.2f}"
-                f"{med['CSAC'] * 1e3:>9.2f}{med['CSAC'] / med['SAC']:>10.3f}{flops['SAC'] / 1e9:>8.3f}"
-                f"{flops['CSAC'] / 1e9:>9.3f}{rate / 1e9:>13.1f}{bound['SAC'] / med['SAC']:>11.2f}"
+                f"{'compiled' if compiled else 'eager':9s}{'loop' if loop else 'vmap':>8s}{threads:>8d}"
+                f"{med['SAC'] * 1e3:>9.2f}{med['CSAC'] * 1e3:>9.2f}{med['CSAC'] / med['SAC']:>10.3f}"
+                f"{flops['SAC'] / 1e9:>8.3f}{flops['CSAC'] / 1e9:>9.3f}{flops['CSAC'] / flops['SAC']:>9.3f}"
+                f"{rate / 1e9:>13.1f}{bound['SAC'] / med['SAC']:>11.2f}"
                 f"{bound['CSAC'] / med['CSAC']:>11.2f}",
                 flush=True,
             )
     print(f"medians over {args.repeats} repeats of {args.updates} updates; GF = GFLOP per update "
-          "(forward + backward, FlopCounterMode); x/bound = (GF / matmul rate) / measured time")
+          "(forward + backward, FlopCounterMode); x/bound = (GF / matmul rate) / measured time;\n"
+          "GF ratio = CSAC GF / SAC GF, the CSAC/SAC time ratio of two updates that both ran at the bound")
 
 
 if __name__ == "__main__":
