@@ -7,10 +7,16 @@ MLPs, HalfCheetah-v4. Rows:
 * ``plain``: ``benchmarks/plain_sac.py`` (CleanRL style: gymnasium + NumPy buffer + nn.Modules);
 * ``recipe``: ``recipes/train.py``'s ``train()`` (TorchRL env/collector/buffer, our loop) with
   ``loss=sac`` (TorchRL's ``SACLoss``) and ``loss=csac``; logging, eval and checkpoints off;
+* ``recipe-async``: the same with ``collector=multi_async collector.num_workers=1``: one worker
+  process steps the env while the learner updates (two processes, so two cores in use; compare
+  frames per CPU-second too);
 * ``sactrainer``: TorchRL's own config-based ``SACTrainer`` (ConfigStore entries, as in
   ``sota-implementations/sac_trainer``) on the same sizes, ``loss@loss=sac`` and ``csac``.
 
-Speeds are measured after the random warm-up (steady state). The "bound" column is the rate
+Speeds are measured after the random warm-up (steady state). ``frames/CPU-s`` counts the CPU time
+of every process of a row (a recipe-async worker's over its whole run, per frame). The ``update``
+and ``sample`` columns split each row's wall time per frame by phase (the recipe's own phase
+timers; the plain loop times its update calls). The "bound" column is the rate
 one update per step would reach if the update ran at the measured dense-matmul rate of this CPU
 (FLOPs of one SAC update counted with ``torch.utils.flop_counter.FlopCounterMode``).
 
@@ -21,8 +27,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -33,7 +41,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "recipes"), str(ROOT / "benchmarks")]
 
 
-def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, threads: int, env: str) -> dict:
+def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, threads: int, env: str,
+            collector: tuple[str, ...] = ()) -> dict:
     from hydra import compose, initialize_config_dir
 
     from torchrl_csac.config import validate
@@ -45,13 +54,25 @@ def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, thr
         f"total_frames={warmup + batch + frames}", f"collector.init_random_frames={warmup}",
         f"collector.frames_per_batch={batch}", f"replay_buffer.size={warmup + batch + frames}",
         "logger=none", "eval=none", "checkpoint.every_frames=0", "progress_bar=false",
-        f"threads={threads}", f"compile.enabled={str(compiled).lower()}",
+        f"threads={threads}", f"compile.enabled={str(compiled).lower()}", *collector,
     ]
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
         cfg = validate(compose("config", overrides=overrides))
+    children_before = _children_cpu_seconds()
     with tempfile.TemporaryDirectory() as run_dir:
         summary = train(cfg, run_dir=run_dir)
-    return {"fps": summary["train_fps"], "fps_cpu": summary["train_fps_cpu"], "updates": summary["updates"]}
+    phases = summary["train_phase_ms"]
+    # Worker processes (recipe-async): their CPU time, known once they are joined, per collected
+    # frame over the whole run, added to the learner's CPU time per frame.
+    worker_cpu_per_frame = (_children_cpu_seconds() - children_before) / summary["frames"]
+    fps_cpu = 1.0 / (1.0 / summary["train_fps_cpu"] + worker_cpu_per_frame)
+    return {"fps": summary["train_fps"], "fps_cpu": fps_cpu, "updates": summary["updates"],
+            "update_ms": phases.get("update", float("nan")), "sample_ms": phases.get("sample", float("nan"))}
+
+
+def _children_cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _plain(compiled: bool, frames: int, warmup: int, threads: int, env: str) -> dict:
@@ -59,7 +80,8 @@ def _plain(compiled: bool, frames: int, warmup: int, threads: int, env: str) -> 
 
     # plain_sac times from its first update on; give it the same measured frames.
     out = plain_sac.run(env, frames=warmup + frames, warmup=warmup, threads=threads, compile=compiled)
-    return {"fps": out["fps"], "fps_cpu": out["fps_cpu"], "updates": frames}
+    return {"fps": out["fps"], "fps_cpu": out["fps_cpu"], "updates": frames, "update_ms": out["update_ms"],
+            "sample_ms": float("nan")}
 
 
 def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, env: str) -> dict:
@@ -113,8 +135,11 @@ def _one(args) -> None:
     compiled = mode == "compiled"
     if kind == "plain":
         out = _plain(compiled, args.frames, args.warmup, args.threads, args.env)
-    elif kind == "recipe":
-        out = _recipe(loss, compiled, args.frames, args.warmup, args.batch, args.threads, args.env)
+    elif kind in ("recipe", "recipe-async"):
+        # recipe-async: one MultiAsyncCollector worker process steps the env while the learner
+        # updates (a second core; each process keeps the same torch thread count).
+        collector = ("collector=multi_async", "collector.num_workers=1") if kind == "recipe-async" else ()
+        out = _recipe(loss, compiled, args.frames, args.warmup, args.batch, args.threads, args.env, collector)
     else:
         out = _sactrainer(loss, args.frames, args.warmup, args.batch, args.threads, args.env)
     print("RESULT " + json.dumps(out))
@@ -156,6 +181,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--no-compile", action="store_true", help="skip the torch.compile rows")
     parser.add_argument("--no-trainer", action="store_true", help="skip the SACTrainer rows")
+    parser.add_argument("--no-async", action="store_true", help="skip the async-collector recipe rows")
     parser.add_argument("--repeats", type=int, default=2, help="rounds over all rows (best is reported)")
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -163,6 +189,8 @@ def main() -> None:
         return _one(args)
 
     rows = ["plain:sac:eager", "recipe:sac:eager", "recipe:csac:eager"]
+    if not args.no_async:
+        rows += ["recipe-async:sac:eager", "recipe-async:csac:eager"]
     if not args.no_trainer:
         rows += ["sactrainer:sac:eager", "sactrainer:csac:eager"]
     if not args.no_compile:
@@ -191,24 +219,34 @@ def main() -> None:
                 print(f"{row:24s} FAILED: {err[-1] if err else proc.returncode}")
                 continue
             res = json.loads(lines[-1][7:])
-            entry = results.setdefault(row, {"all": [], "cpu": [], "wall": 0.0})
+            entry = results.setdefault(row, {"all": [], "cpu": [], "wall": 0.0, "rounds": []})
             entry["all"].append(res["fps"])
             entry["cpu"].append(res["fps_cpu"])
+            entry["rounds"].append(res)
             entry["wall"] = max(entry["wall"], wall)
     for entry in results.values():
         entry["fps"], entry["fps_cpu"] = max(entry["all"]), max(entry["cpu"])
+        best = max(entry["rounds"], key=lambda r: r["fps"])  # the phases of the reported round
+        entry["update_ms"] = best.get("update_ms", float("nan"))
+        entry["sample_ms"] = best.get("sample_ms", float("nan"))
     print(f"# load average at end {os.getloadavg()[0]:.1f} (2.0 = both cores busy before this benchmark)")
     base = results.get("plain:sac:eager", {}).get("fps")
     base_c = results.get("plain:sac:compiled", {}).get("fps")
     cbase = results.get("plain:sac:eager", {}).get("fps_cpu")
     print(f"{'row':24s} {'frames/s':>9s} {'vs plain eager':>15s} {'vs plain same mode':>19s} {'of bound':>9s} "
-          f"{'process s':>10s} {'frames/CPU-s':>12s} {'CPU vs plain':>12s}  all rounds (wall)")
+          f"{'process s':>10s} {'frames/CPU-s':>12s} {'CPU vs plain':>12s} {'ms/frame':>9s} {'update':>7s} "
+          f"{'sample':>7s} {'rest':>6s}  all rounds (wall)")
     for row, res in results.items():
         same = base_c if row.endswith("compiled") else base
         print(f"{row:24s} {res['fps']:9.1f} {res['fps'] / base if base else float('nan'):14.2f}x "
               f"{res['fps'] / same if same else float('nan'):18.2f}x {res['fps'] / bound:8.1%} {res['wall']:10.1f} "
-              f"{res['fps_cpu']:12.1f} {res['fps_cpu'] / cbase if cbase else float('nan'):11.2f}x  "
+              f"{res['fps_cpu']:12.1f} {res['fps_cpu'] / cbase if cbase else float('nan'):11.2f}x "
+              f"{1e3 / res['fps']:9.2f} {res['update_ms']:7.2f} {res['sample_ms']:7.2f} "
+              f"{1e3 / res['fps'] - res['update_ms'] - (0.0 if math.isnan(res['sample_ms']) else res['sample_ms']):6.2f}  "
               + " ".join(f"{v:.1f}" for v in res["all"]))
+    print("# ms/frame = 1000 / frames/s; update = wall ms per frame inside the update (loss forward, backward,\n"
+          "# optimizer and target steps), sample = replay sampling (plain: NumPy indexing, inside rest),\n"
+          "# rest = everything else (env step, policy inference, collector, replay writes)")
 
 
 if __name__ == "__main__":

@@ -116,7 +116,7 @@ def run(env_id="HalfCheetah-v4", frames=3000, warmup=1000, seed=0, threads=1, co
     buf_rew = np.zeros(size, np.float32)
     buf_term = np.zeros(size, np.float32)
     obs, _ = env.reset(seed=seed)
-    start = None
+    start, update_seconds = None, 0.0
     for step in range(frames):
         if step < warmup:
             action = env.action_space.sample()
@@ -133,14 +133,18 @@ def run(env_id="HalfCheetah-v4", frames=3000, warmup=1000, seed=0, threads=1, co
             if start is None:
                 start, cpu_start = time.perf_counter(), time.process_time()
             idx = rng.integers(0, min(step + 1, size), batch_size)
-            update(
+            batch = (
                 torch.from_numpy(buf_obs[idx]), torch.from_numpy(buf_act[idx]), torch.from_numpy(buf_rew[idx]),
                 torch.from_numpy(buf_next[idx]), torch.from_numpy(buf_term[idx]),
             )
+            update_start = time.perf_counter()
+            update(*batch)
+            update_seconds += time.perf_counter() - update_start
     elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     env.close()
     n = frames - warmup
-    return {"frames": n, "seconds": elapsed, "fps": n / elapsed, "fps_cpu": n / cpu}
+    return {"frames": n, "seconds": elapsed, "fps": n / elapsed, "fps_cpu": n / cpu,
+            "update_ms": 1e3 * update_seconds / n}
 
 
 if __name__ == "__main__":

@@ -180,7 +180,8 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
 
     logged = (frames, time.perf_counter())  # (frames, time) at the last log point
     update_credit, sample = 0.0, None
-    train_start = train_end = None  # (time, frames) after the first / last learning round
+    # (time, frames, CPU time, phase totals) after the first / last learning round
+    train_start = train_end = None
     eval_every, log_every = cfg["eval"]["every_frames"], cfg["logger"]["every_frames"]
     stop_reason = "done"
 
@@ -211,7 +212,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                         metrics.add_losses(mean_out)
                     with timer("sync"):
                         sync_weights(collector)
-                    train_end = (time.perf_counter(), frames, time.process_time())
+                    train_end = (time.perf_counter(), frames, time.process_time(), dict(timer.cumulative))
                     train_start = train_start or train_end
 
                 # Evaluation (complete deterministic episodes, separate env) and logging.
@@ -260,6 +261,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
             logger.close()
 
     measured = train_start is not None and train_end[1] > train_start[1]
+    measured_frames = train_end[1] - train_start[1] if measured else 0
     return {
         "frames": frames,
         "updates": run_state["updates"],
@@ -267,6 +269,11 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         "last_eval_return": run_state["last_eval_return"],
         "train_fps": (train_end[1] - train_start[1]) / (train_end[0] - train_start[0]) if measured else float("nan"),
         "train_fps_cpu": (train_end[1] - train_start[1]) / (train_end[2] - train_start[2]) if measured else float("nan"),
+        # wall-clock ms per frame of each phase over the same steady-state window
+        "train_phase_ms": {
+            phase: 1e3 * (seconds - train_start[3].get(phase, 0.0)) / measured_frames
+            for phase, seconds in train_end[3].items()
+        } if measured else {},
         "checkpoint": str(ckpt or (checkpointer.rotation.latest() if checkpointer.rotation else "")),
         "run_dir": run_state["run_dir"],
     }

@@ -114,3 +114,18 @@ def test_compiled_update_matches_eager(loss_name):
     sd_e, sd_c = eager_loss.state_dict(), comp_loss.state_dict()
     for key in sd_e:
         torch.testing.assert_close(sd_c[key], sd_e[key], rtol=1e-4, atol=1e-5, msg=key)
+
+
+@pytest.mark.timeout(300)
+def test_train_summary_splits_steady_state_frame_time_by_phase(tmp_path):
+    from train import train
+
+    tiny = ["env=pendulum", "total_frames=600", "collector.init_random_frames=200",
+            "collector.frames_per_batch=100", "network.hidden_sizes=[16,16]", "replay_buffer.batch_size=32",
+            "logger=none", "eval=none", "checkpoint.every_frames=0", "progress_bar=false"]
+    summary = train(validate(compose(*tiny)), run_dir=str(tmp_path))
+    phases = summary["train_phase_ms"]
+    assert {"collect", "sample", "update"} <= set(phases)
+    assert all(phases[name] > 0 for name in ("collect", "sample", "update"))
+    # the phases are parts of the same steady-state window as train_fps
+    assert sum(phases.values()) <= 1e3 / summary["train_fps"] * 1.01

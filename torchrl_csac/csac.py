@@ -269,7 +269,7 @@ class CSACLoss(SACLoss):
             if direct is not None:
                 # The common actor (one parameter network, then a Normal-family distribution with
                 # untransformed loc/scale): call the network on tensors and skip the TensorDict
-                # and distribution plumbing, a third of this pass's cost in eager mode.
+                # and distribution plumbing, most of this pass's cost besides the matmuls.
                 inputs = [torch.cat([tensordict.get(k), next_td.get(k)]) for k in direct.module.in_keys]
                 with self.prior_actor_network_params.get(direct.params_key).to_module(
                     direct.module.module, preserve_module_state=False
@@ -427,7 +427,7 @@ class _DirectPrior:
         kwargs = dict(getattr(dist, "distribution_kwargs", None) or {})
         if (
             type(net) is not TensorDictModule
-            or net._kwargs is not None
+            or getattr(net, "_kwargs", None) is not None  # in_keys given as a dict: keyword inputs
             or net.method is not None
             or net.method_kwargs
             or getattr(dist, "distribution_class", None) not in (TanhNormal, IndependentNormal, D.Normal)

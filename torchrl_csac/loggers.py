@@ -35,10 +35,12 @@ def make_logger(
 
 
 class PhaseTimer:
-    """Accumulates wall-clock seconds per named phase; ``pop()`` returns and resets them."""
+    """Accumulates wall-clock seconds per named phase; ``pop()`` returns and resets them,
+    ``cumulative`` keeps the totals since the start."""
 
     def __init__(self) -> None:
         self._totals: dict[str, float] = defaultdict(float)
+        self.cumulative: dict[str, float] = defaultdict(float)
 
     @contextmanager
     def __call__(self, phase: str):
@@ -46,7 +48,9 @@ class PhaseTimer:
         try:
             yield
         finally:
-            self._totals[phase] += time.perf_counter() - start
+            elapsed = time.perf_counter() - start
+            self._totals[phase] += elapsed
+            self.cumulative[phase] += elapsed
 
     def pop(self) -> dict[str, float]:
         totals, self._totals = dict(self._totals), defaultdict(float)
