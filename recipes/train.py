@@ -267,8 +267,8 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         "updates": run_state["updates"],
         "stopped_by": stop_reason,
         "last_eval_return": run_state["last_eval_return"],
-        "train_fps": (train_end[1] - train_start[1]) / (train_end[0] - train_start[0]) if measured else float("nan"),
-        "train_fps_cpu": (train_end[1] - train_start[1]) / (train_end[2] - train_start[2]) if measured else float("nan"),
+        "train_fps": measured_frames / (train_end[0] - train_start[0]) if measured else float("nan"),
+        "train_fps_cpu": measured_frames / (train_end[2] - train_start[2]) if measured else float("nan"),
         # wall-clock ms per frame of each phase over the same steady-state window
         "train_phase_ms": {
             phase: 1e3 * (seconds - train_start[3].get(phase, 0.0)) / measured_frames
