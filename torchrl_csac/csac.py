@@ -468,8 +468,8 @@ class _NormalKL(torch.autograd.Function):
     the dims after the first ``batch_dims``, with its gradient written out:
     :math:`\partial_\mu = (\mu - \mu_0)/\sigma_0^2`, :math:`\partial_\sigma = \sigma/\sigma_0^2 - 1/\sigma`.
 
-    One autograd node instead of the dozen that ``torch.distributions`` records: in eager mode the
-    KL's backward was a fifth of what CSAC adds to a SAC update.
+    One autograd node instead of the dozen that ``torch.distributions`` records, which matters in
+    eager mode, where every node of the backward costs a dispatch.
     """
 
     @staticmethod
