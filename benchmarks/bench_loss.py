@@ -5,9 +5,9 @@ actor with a biased-softplus scale, as torchrl_csac.models builds them), batch 2
 Both losses are timed side by side in one process: their repeats are interleaved so that machine
 noise hits both, and each figure is the median over repeats. Eager rows run the critics both ways
 TorchRL offers: ``vmap`` (SACLoss's default) and ``loop`` (``deactivate_vmap=True``, the recipe's
-eager default); compiled rows use ``vmap`` (the loop recompiles at every call under torch.compile). The FLOPs of one update are counted with
-torch.utils.flop_counter.FlopCounterMode and divided by the dense-matmul rate measured in the same
-run to give the update's physical bound on this CPU.
+eager default); compiled rows use ``vmap`` (the loop recompiles at every call under torch.compile).
+The FLOPs of one update are counted with torch.utils.flop_counter.FlopCounterMode and divided by
+the dense-matmul rate measured in the same run to give the update's physical bound on this CPU.
 
     python benchmarks/bench_loss.py [--repeats 15] [--updates 50] [--no-compile]
 """

@@ -219,14 +219,14 @@ def main() -> None:
                 print(f"{row:24s} FAILED: {err[-1] if err else proc.returncode}")
                 continue
             res = json.loads(lines[-1][7:])
-            entry = results.setdefault(row, {"all": [], "cpu": [], "wall": 0.0, "rounds": []})
-            entry["all"].append(res["fps"])
-            entry["cpu"].append(res["fps_cpu"])
+            entry = results.setdefault(row, {"rounds": [], "wall": 0.0})
             entry["rounds"].append(res)
             entry["wall"] = max(entry["wall"], wall)
     for entry in results.values():
-        entry["fps"], entry["fps_cpu"] = max(entry["all"]), max(entry["cpu"])
-        best = max(entry["rounds"], key=lambda r: r["fps"])  # the phases of the reported round
+        rounds = entry["rounds"]
+        entry["all"] = [r["fps"] for r in rounds]
+        entry["fps"], entry["fps_cpu"] = max(entry["all"]), max(r["fps_cpu"] for r in rounds)
+        best = max(rounds, key=lambda r: r["fps"])  # the phases of the reported round
         entry["update_ms"] = best.get("update_ms", float("nan"))
         entry["sample_ms"] = best.get("sample_ms", float("nan"))
     print(f"# load average at end {os.getloadavg()[0]:.1f} (2.0 = both cores busy before this benchmark)")
@@ -238,11 +238,13 @@ def main() -> None:
           f"{'sample':>7s} {'rest':>6s}  all rounds (wall)")
     for row, res in results.items():
         same = base_c if row.endswith("compiled") else base
+        # the plain loop's sampling (NaN: not timed apart) is part of its rest
+        rest = 1e3 / res["fps"] - res["update_ms"] - (0.0 if math.isnan(res["sample_ms"]) else res["sample_ms"])
         print(f"{row:24s} {res['fps']:9.1f} {res['fps'] / base if base else float('nan'):14.2f}x "
               f"{res['fps'] / same if same else float('nan'):18.2f}x {res['fps'] / bound:8.1%} {res['wall']:10.1f} "
               f"{res['fps_cpu']:12.1f} {res['fps_cpu'] / cbase if cbase else float('nan'):11.2f}x "
               f"{1e3 / res['fps']:9.2f} {res['update_ms']:7.2f} {res['sample_ms']:7.2f} "
-              f"{1e3 / res['fps'] - res['update_ms'] - (0.0 if math.isnan(res['sample_ms']) else res['sample_ms']):6.2f}  "
+              f"{rest:6.2f}  "
               + " ".join(f"{v:.1f}" for v in res["all"]))
     print("# ms/frame = 1000 / frames/s; update = wall ms per frame inside the update (loss forward, backward,\n"
           "# optimizer and target steps), sample = replay sampling (plain: NumPy indexing, inside rest),\n"

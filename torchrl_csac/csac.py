@@ -430,7 +430,7 @@ class _DirectPrior:
             or getattr(net, "_kwargs", None) is not None  # in_keys given as a dict: keyword inputs
             or net.method is not None
             or net.method_kwargs
-            or getattr(dist, "distribution_class", None) not in (TanhNormal, IndependentNormal, D.Normal)
+            or getattr(dist, "distribution_class", None) not in _CLOSED_FORM_KL  # exact classes, no subclasses
             or kwargs.get("tanh_loc", False)
         ):
             return None
