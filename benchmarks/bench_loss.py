@@ -5,7 +5,8 @@ actor with a biased-softplus scale, as torchrl_csac.models builds them), batch 2
 Both losses are timed side by side in one process: their repeats are interleaved so that machine
 noise hits both, and each figure is the median over repeats. Eager rows run the critics both ways
 TorchRL offers: ``vmap`` (SACLoss's default) and ``loop`` (``deactivate_vmap=True``, the recipe's
-eager default); compiled rows use ``vmap`` (the loop recompiles at every call under torch.compile).
+eager default); compiled rows use ``vmap`` (the loop recompiles at every call under torch.compile)
+and the recipe's networks for a compiled update (``OpaqueReLU`` for ReLU, see torchrl_csac.models).
 The FLOPs of one update are counted with torch.utils.flop_counter.FlopCounterMode and divided by
 the dense-matmul rate measured in the same run to give the update's physical bound on this CPU.
 
@@ -30,14 +31,16 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from torchrl_csac import CSACLoss
+from torchrl_csac.models import OpaqueReLU
 
 N_OBS, N_ACT, BATCH, CELLS = 17, 6, 256, [256, 256]
 warnings.filterwarnings("ignore", category=UserWarning)
 
 
-def make_networks():
+def make_networks(compiled: bool = False):
+    relu = OpaqueReLU if compiled else nn.ReLU
     body = nn.Sequential(
-        MLP(N_OBS, 2 * N_ACT, num_cells=CELLS, activation_class=nn.ReLU),
+        MLP(N_OBS, 2 * N_ACT, num_cells=CELLS, activation_class=relu),
         NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),
     )
     low, high = -torch.ones(N_ACT), torch.ones(N_ACT)
@@ -46,7 +49,7 @@ def make_networks():
         in_keys=["loc", "scale"], spec=Bounded(low, high, (N_ACT,)), distribution_class=TanhNormal,
         distribution_kwargs={"low": low, "high": high, "tanh_loc": False},
     )
-    qvalue = ValueOperator(MLP(N_OBS + N_ACT, 1, num_cells=CELLS, activation_class=nn.ReLU),
+    qvalue = ValueOperator(MLP(N_OBS + N_ACT, 1, num_cells=CELLS, activation_class=relu),
                            in_keys=["observation", "action"])
     return actor, qvalue
 
@@ -62,7 +65,7 @@ def make_batch():
 
 
 def make_update(loss_cls, compiled: bool, loop_critics: bool = False):
-    actor, qvalue = make_networks()
+    actor, qvalue = make_networks(compiled)
     loss = loss_cls(actor, qvalue, loss_function="l2", deactivate_vmap=loop_critics)
     loss.make_value_estimator(gamma=0.99)
     updater = SoftUpdate(loss, eps=0.995)

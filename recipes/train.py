@@ -99,6 +99,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         stochastic=loss_cfg["name"] != "td3",
         exploration_noise=loss_cfg.get("exploration_noise", 0.1),
         device=device,
+        compiled=cfg["compile"]["enabled"],
     )
     loss_module, target_updater = make_loss(loss_cfg, actor, qvalue, eval_env.action_spec_unbatched)
     optimizer = make_optimizer(cfg["optim"], loss_module)

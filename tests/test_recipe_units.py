@@ -1,5 +1,5 @@
 """In-process checks of the recipe's parts: async and Ray workers get new weights, compiled
-updates agree with eager ones."""
+updates agree with eager ones, the compiled networks' ReLU is nn.ReLU's function."""
 from __future__ import annotations
 
 import copy
@@ -14,7 +14,7 @@ from torchrl_csac.distributed import ray_available
 from torchrl_csac.config import validate
 from torchrl_csac.envs import make_env
 from torchrl_csac.losses import make_loss, make_optimizer
-from torchrl_csac.models import make_actor_critic
+from torchrl_csac.models import OpaqueReLU, make_actor_critic
 
 sys.path.insert(0, str(ROOT / "recipes"))
 from train import make_update  # noqa: E402
@@ -78,9 +78,9 @@ def test_async_workers_receive_trained_weights(kind):
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize("loss_name", ["csac", "sac"])
 def test_compiled_update_matches_eager(loss_name):
-    """``compile.enabled=true`` wraps the same update in ``torch.compile``: same losses, same
-    weights after a few steps (inductor draws random numbers like eager with fallback_random),
-    and no recompilation after the first step."""
+    """``compile.enabled=true`` wraps the same update in ``torch.compile`` (over the networks
+    built for it, with OpaqueReLU): same losses, same weights after a few steps (inductor draws
+    random numbers like eager with fallback_random), and no recompilation after the first step."""
     import torch._dynamo.config as dynamo_config
     import torch._inductor.config as inductor_config
 
@@ -90,12 +90,14 @@ def test_compiled_update_matches_eager(loss_name):
     actor, qvalue, _ = make_actor_critic(SMALL_NET, env)
     data = env.rollout(300, break_when_any_done=False)
     env.close()
+    compiled_nets = make_actor_critic(SMALL_NET, env, compiled=True)[:2]
+    assert any(isinstance(m, OpaqueReLU) for m in compiled_nets[1].modules())
     modules = []
-    for _ in range(2):
-        loss, target_updater = make_loss(cfg["loss"], copy.deepcopy(actor), copy.deepcopy(qvalue))
+    for nets in ((actor, qvalue), compiled_nets):
+        loss, target_updater = make_loss(cfg["loss"], *nets)
         modules.append((loss, make_update(loss, make_optimizer(cfg["optim"], loss), target_updater)))
     (eager_loss, eager), (comp_loss, compiled) = modules
-    comp_loss.load_state_dict(eager_loss.state_dict())
+    comp_loss.load_state_dict(eager_loss.state_dict())  # the same parameter names either way
     compiled = torch.compile(compiled)
     old = inductor_config.fallback_random, dynamo_config.error_on_recompile
     inductor_config.fallback_random = True
@@ -114,6 +116,21 @@ def test_compiled_update_matches_eager(loss_name):
     sd_e, sd_c = eager_loss.state_dict(), comp_loss.state_dict()
     for key in sd_e:
         torch.testing.assert_close(sd_c[key], sd_e[key], rtol=1e-4, atol=1e-5, msg=key)
+
+
+def test_opaque_relu_gives_relu_values_and_gradients_through_the_critic_ensemble():
+    """OpaqueReLU under torch.vmap over stacked weights (as TorchRL's critic ensemble calls it)
+    and autograd: the same outputs and the same gradients, bit for bit, as torch.relu."""
+    weights = torch.randn(2, 7, 4, requires_grad=True)  # two critics
+    inputs = torch.randn(5, 7, requires_grad=True)
+    inputs.data[0, :] = 0.0  # include pre-activations that are exactly 0
+    grad_out = torch.randn(2, 5, 4)
+    results = []
+    for relu in (torch.relu, OpaqueReLU()):
+        out = torch.vmap(lambda w, x, relu=relu: relu(x @ w), in_dims=(0, None))(weights, inputs)
+        results.append((out, *torch.autograd.grad(out, (weights, inputs), grad_out)))
+    for expected, got in zip(*results):
+        assert torch.equal(got, expected)
 
 
 @pytest.mark.timeout(300)
