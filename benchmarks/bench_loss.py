@@ -6,7 +6,8 @@ Both losses are timed side by side in one process: their repeats are interleaved
 noise hits both, and each figure is the median over repeats. Eager rows run the critics both ways
 TorchRL offers: ``vmap`` (SACLoss's default) and ``loop`` (``deactivate_vmap=True``, the recipe's
 eager default); compiled rows use ``vmap`` (the loop recompiles at every call under torch.compile)
-and the recipe's networks for a compiled update (``OpaqueReLU`` for ReLU, see torchrl_csac.models).
+with the recipe's compile settings and networks (``OpaqueReLU`` for ReLU, see torchrl_csac.models).
+Adam is fused, as in the recipe.
 The FLOPs of one update are counted with torch.utils.flop_counter.FlopCounterMode and divided by
 the dense-matmul rate measured in the same run to give the update's physical bound on this CPU.
 
@@ -31,9 +32,11 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from torchrl_csac import CSACLoss
+from torchrl_csac.losses import compile_update
 from torchrl_csac.models import OpaqueReLU
 
 N_OBS, N_ACT, BATCH, CELLS = 17, 6, 256, [256, 256]
+RECIPE_COMPILE = {"mode": None, "cudagraphs": False, "module_guards": False}  # conf/config.yaml's
 warnings.filterwarnings("ignore", category=UserWarning)
 
 
@@ -69,7 +72,7 @@ def make_update(loss_cls, compiled: bool, loop_critics: bool = False):
     loss = loss_cls(actor, qvalue, loss_function="l2", deactivate_vmap=loop_critics)
     loss.make_value_estimator(gamma=0.99)
     updater = SoftUpdate(loss, eps=0.995)
-    optim = torch.optim.Adam(loss.parameters(), lr=3e-4)
+    optim = torch.optim.Adam(loss.parameters(), lr=3e-4, fused=True)  # as the recipe's optim group
 
     def step(batch):
         out = loss(batch)
@@ -78,7 +81,7 @@ def make_update(loss_cls, compiled: bool, loop_critics: bool = False):
         total.backward()
         return out
 
-    fwd_bwd = torch.compile(step) if compiled else step
+    fwd_bwd = compile_update(step, {**RECIPE_COMPILE, "enabled": compiled})
 
     def update(batch):
         fwd_bwd(batch)

@@ -40,7 +40,14 @@ from torchrl_csac.distributed import CollectorWorkerError
 from torchrl_csac.dynamics import make_frame_counter
 from torchrl_csac.envs import evaluate, make_env
 from torchrl_csac.loggers import PhaseTimer, TrainingMetrics, make_logger
-from torchrl_csac.losses import apply_learning_rates, loss_terms, make_loss, make_optimizer, q_means
+from torchrl_csac.losses import (
+    apply_learning_rates,
+    compile_update,
+    loss_terms,
+    make_loss,
+    make_optimizer,
+    q_means,
+)
 from torchrl_csac.models import make_actor_critic
 from torchrl_csac.replay import make_replay_buffer
 
@@ -140,9 +147,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     # TD3 updates its actor and targets every `policy_delay` critic updates.
     policy_delay = loss_cfg.get("policy_delay", 1)
     critic_update = make_update(loss_module, optimizer, target_updater, clip_grad_norm=clip, update_actor=False)
-    if cfg["compile"]["enabled"]:
-        update = torch.compile(update, mode=cfg["compile"]["mode"])
-        critic_update = torch.compile(critic_update, mode=cfg["compile"]["mode"])
+    update, critic_update = (compile_update(fn, cfg["compile"]) for fn in (update, critic_update))
 
     timer, metrics = PhaseTimer(), TrainingMetrics()
     pbar = tqdm.tqdm(

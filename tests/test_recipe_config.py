@@ -19,7 +19,7 @@ def test_config_has_the_issue_groups():
     for key in ("env", "loss", "collector", "replay_buffer", "optim", "network", "logger", "eval",
                 "seed", "device", "total_frames", "compile"):
         assert key in cfg, key
-    assert set(cfg.compile) == {"enabled", "mode", "cudagraphs"}
+    assert set(cfg.compile) == {"enabled", "mode", "cudagraphs", "module_guards"}
 
 
 def test_defaults_are_the_seeds_hyperparameters():

@@ -13,7 +13,7 @@ from torchrl_csac.collectors import make_collector, sync_weights
 from torchrl_csac.distributed import ray_available
 from torchrl_csac.config import validate
 from torchrl_csac.envs import make_env
-from torchrl_csac.losses import make_loss, make_optimizer
+from torchrl_csac.losses import compile_update, make_loss, make_optimizer
 from torchrl_csac.models import OpaqueReLU, make_actor_critic
 
 sys.path.insert(0, str(ROOT / "recipes"))
@@ -79,7 +79,7 @@ def test_async_workers_receive_trained_weights(kind):
 @pytest.mark.parametrize("loss_name", ["csac", "sac"])
 def test_compiled_update_matches_eager(loss_name):
     """``compile.enabled=true`` wraps the same update in ``torch.compile`` (over the networks
-    built for it, with OpaqueReLU): same losses, same weights after a few steps (inductor draws
+    built for it, with OpaqueReLU; module guards skipped, as the recipe does): same losses, same weights after a few steps (inductor draws
     random numbers like eager with fallback_random), and no recompilation after the first step."""
     import torch._dynamo.config as dynamo_config
     import torch._inductor.config as inductor_config
@@ -98,7 +98,7 @@ def test_compiled_update_matches_eager(loss_name):
         modules.append((loss, make_update(loss, make_optimizer(cfg["optim"], loss), target_updater)))
     (eager_loss, eager), (comp_loss, compiled) = modules
     comp_loss.load_state_dict(eager_loss.state_dict())  # the same parameter names either way
-    compiled = torch.compile(compiled)
+    compiled = compile_update(compiled, cfg["compile"])
     old = inductor_config.fallback_random, dynamo_config.error_on_recompile
     inductor_config.fallback_random = True
     try:

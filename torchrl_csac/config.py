@@ -190,6 +190,7 @@ SCHEMA: dict[str, Any] = {
         "enabled": boolean,
         "mode": optional(one_of("default", "reduce-overhead", "max-autotune", "max-autotune-no-cudagraphs")),
         "cudagraphs": boolean,
+        "module_guards": boolean,
     },
     "env": None,  # one of ENV_SCHEMAS, chosen by env.builder
     "collector": None,  # COLLECTOR_SCHEMA, plus RAY_SCHEMA with collector=ray

@@ -20,6 +20,7 @@ __all__ = [
     "apply_learning_rates",
     "q_means",
     "loss_terms",
+    "compile_update",
 ]
 
 LOSSES = ("csac", "sac", "td3")
@@ -115,6 +116,30 @@ def apply_learning_rates(optimizer: torch.optim.Optimizer, optim_cfg: Mapping[st
 def loss_terms(out) -> list[str]:
     """The ``loss_*`` keys of a loss output: their sum is the full objective."""
     return [key for key in out.keys() if isinstance(key, str) and key.startswith("loss_")]
+
+
+def compile_update(update, compile_cfg: Mapping[str, Any]):
+    """The recipe's ``compile`` group applied to an update function (loss, backward, optimiser
+    and target steps): ``torch.compile`` with ``mode``, then CUDA graphs (TorchRL's
+    ``CudaGraphModule``, as its own recipes use) when ``cudagraphs`` is set.
+
+    Without ``module_guards`` Dynamo skips its guards on nn.Module state. The update's
+    modules keep their structure for the whole run and their parameters change in place, so
+    those guards never fire; checking them cost ~0.4 ms per update on our CPU
+    (``benchmarks/bench_recipe.txt``).
+    """
+    if compile_cfg["enabled"]:
+        from torch._inductor import list_mode_options
+
+        options = dict(list_mode_options(compile_cfg["mode"] or "default"))
+        if not compile_cfg["module_guards"]:
+            options["guard_filter_fn"] = torch.compiler.skip_guard_on_all_nn_modules_unsafe
+        update = torch.compile(update, options=options)
+    if compile_cfg["cudagraphs"]:
+        from tensordict.nn import CudaGraphModule
+
+        update = CudaGraphModule(update, in_keys=[], out_keys=[], warmup=5)
+    return update
 
 
 @torch.no_grad()
