@@ -1,9 +1,10 @@
 """Why torch.compile loses on this CPU: inductor's vectorised kernels write bool tensors slowly.
 
-A compiled SAC/CSAC update saves one bool mask per ReLU for its backward (the min-cut partitioner
-prefers a 1-byte mask to recomputing it). On our machines the kernels that store those masks take
-~1.5 ms each for a [2, 256, 256] critic activation, against ~40 µs for the same kernel writing
-float32, and they add up to more than the compiled update saves elsewhere. This script times the
+A SAC/CSAC update compiled through ``nn.ReLU`` saves one bool mask per ReLU for its backward (the
+min-cut partitioner prefers a 1-byte mask to recomputing it). On our machines the kernels that
+store those masks take ~1.5 ms each for a [2, 256, 256] critic activation, against ~40 µs for the
+same kernel writing float32, and they add up to more than the compiled update saves elsewhere.
+The recipe's compiled networks use ``torchrl_csac.models.OpaqueReLU`` instead, which stores no mask. This script times the
 single elementwise kernel ``x <= 0`` compiled with bool / uint8 / float32 output, vectorised
 (inductor's default ISA) and scalar (``cpp.simdlen=0``), next to eager, in one process.
 
