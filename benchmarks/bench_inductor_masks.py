@@ -1,4 +1,4 @@
-"""Why torch.compile loses on this CPU: inductor's vectorised kernels write bool tensors slowly.
+"""Why compiling through nn.ReLU loses on this CPU: inductor's kernels write bool tensors slowly.
 
 A SAC/CSAC update compiled through ``nn.ReLU`` saves one bool mask per ReLU for its backward (the
 min-cut partitioner prefers a 1-byte mask to recomputing it). On our machines the kernels that
