@@ -6,7 +6,8 @@ Both losses are timed side by side in one process: their repeats are interleaved
 noise hits both, and each figure is the median over repeats. Eager rows run the critics both ways
 TorchRL offers: ``vmap`` (SACLoss's default) and ``loop`` (``deactivate_vmap=True``, the recipe's
 eager default); compiled rows use ``vmap`` (the loop recompiles at every call under torch.compile)
-with the recipe's compile settings and networks (``OpaqueReLU`` for ReLU, see torchrl_csac.models).
+with the recipe's compile settings and networks (``OpaqueReLU`` for ReLU, see torchrl_csac.models),
+and once more with Dynamo's nn.Module guards kept (``compiled+g``, ``compile.module_guards=true``).
 Adam is fused, as in the recipe.
 The FLOPs of one update are counted with torch.utils.flop_counter.FlopCounterMode and divided by
 the dense-matmul rate measured in the same run to give the update's physical bound on this CPU.
@@ -67,7 +68,7 @@ def make_batch():
     }, [BATCH])
 
 
-def make_update(loss_cls, compiled: bool, loop_critics: bool = False):
+def make_update(loss_cls, compiled: bool, loop_critics: bool = False, module_guards: bool = False):
     actor, qvalue = make_networks(compiled)
     loss = loss_cls(actor, qvalue, loss_function="l2", deactivate_vmap=loop_critics)
     loss.make_value_estimator(gamma=0.99)
@@ -81,7 +82,7 @@ def make_update(loss_cls, compiled: bool, loop_critics: bool = False):
         total.backward()
         return out
 
-    fwd_bwd = compile_update(step, {**RECIPE_COMPILE, "enabled": compiled})
+    fwd_bwd = compile_update(step, {**RECIPE_COMPILE, "enabled": compiled, "module_guards": module_guards})
 
     def update(batch):
         fwd_bwd(batch)
@@ -142,12 +143,15 @@ def main():
     print(f"torch {torch.__version__}, {platform.processor() or platform.machine()}, "
           f"{torch.get_num_threads()} default threads; batch {BATCH}, 2x256 MLPs, HalfCheetah sizes")
     batch = make_batch()
-    header = f"{'mode':9s}{'critics':>8s}{'threads':>8s}{'SAC ms':>9s}{'CSAC ms':>9s}{'CSAC/SAC':>10s}" \
+    header = f"{'mode':11s}{'critics':>8s}{'threads':>8s}{'SAC ms':>9s}{'CSAC ms':>9s}{'CSAC/SAC':>10s}" \
              f"{'SAC GF':>8s}{'CSAC GF':>9s}{'GF ratio':>9s}{'matmul GF/s':>13s}{'SAC/bound':>11s}{'CSAC/bound':>11s}"
     print(header)
-    configs = [(False, False), (False, True)] + ([] if args.no_compile else [(True, False)])
-    for compiled, loop in configs:
-        updates = {name: make_update(cls, compiled, loop) for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss))}
+    # (mode, compiled, loop critics, module guards kept)
+    configs = [("eager", False, False, False), ("eager", False, True, False)]
+    if not args.no_compile:
+        configs += [("compiled", True, False, False), ("compiled+g", True, False, True)]
+    for mode, compiled, loop, guards in configs:
+        updates = {name: make_update(cls, compiled, loop, guards) for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss))}
         flops = {name: update_flops(step, batch) for name, (_, step) in updates.items()}
         for threads in (1, 2):
             torch.set_num_threads(threads)
@@ -161,7 +165,7 @@ def main():
             rate = matmul_rate()
             bound = {name: flops[name] / rate for name in updates}
             print(
-                f"{'compiled' if compiled else 'eager':9s}{'loop' if loop else 'vmap':>8s}{threads:>8d}"
+                f"{mode:11s}{'loop' if loop else 'vmap':>8s}{threads:>8d}"
                 f"{med['SAC'] * 1e3:>9.2f}{med['CSAC'] * 1e3:>9.2f}{med['CSAC'] / med['SAC']:>10.3f}"
                 f"{flops['SAC'] / 1e9:>8.3f}{flops['CSAC'] / 1e9:>9.3f}{flops['CSAC'] / flops['SAC']:>9.3f}"
                 f"{rate / 1e9:>13.1f}{bound['SAC'] / med['SAC']:>11.2f}"
@@ -170,7 +174,8 @@ def main():
             )
     print(f"medians over {args.repeats} repeats of {args.updates} updates; GF = GFLOP per update "
           "(forward + backward, FlopCounterMode); x/bound = (GF / matmul rate) / measured time;\n"
-          "GF ratio = CSAC GF / SAC GF, the CSAC/SAC time ratio of two updates that both ran at the bound")
+          "GF ratio = CSAC GF / SAC GF, the CSAC/SAC time ratio of two updates that both ran at the bound;\n"
+          "compiled+g = compiled with Dynamo's guards on nn.Module state kept (compile.module_guards=true)")
 
 
 if __name__ == "__main__":

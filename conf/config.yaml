@@ -25,7 +25,7 @@ compile:
   enabled: false              # torch.compile the update step (17-70 s cold start on CPU)
   mode: null                  # null | default | reduce-overhead | max-autotune
   cudagraphs: false           # CUDA only: TorchRL's CudaGraphModule around the update
-  module_guards: false        # true: Dynamo re-checks every nn.Module attribute at each call (~0.4 ms)
+  module_guards: false        # true: Dynamo re-checks every nn.Module attribute at each call (slower)
 
 debug:
   nan_at_frame: null          # test hook: poison the sampled rewards from this frame on

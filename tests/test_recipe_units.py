@@ -78,9 +78,10 @@ def test_async_workers_receive_trained_weights(kind):
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize("loss_name", ["csac", "sac"])
 def test_compiled_update_matches_eager(loss_name):
-    """``compile.enabled=true`` wraps the same update in ``torch.compile`` (over the networks
-    built for it, with OpaqueReLU; module guards skipped, as the recipe does): same losses, same weights after a few steps (inductor draws
-    random numbers like eager with fallback_random), and no recompilation after the first step."""
+    """``compile.enabled=true`` wraps the same update in ``torch.compile``, over the networks
+    built for it (OpaqueReLU) and with module guards skipped, as the recipe does: same losses,
+    same weights after a few steps (inductor draws random numbers like eager with
+    fallback_random), and no recompilation after the first step."""
     import torch._dynamo.config as dynamo_config
     import torch._inductor.config as inductor_config
 

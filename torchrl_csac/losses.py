@@ -125,8 +125,8 @@ def compile_update(update, compile_cfg: Mapping[str, Any]):
 
     Without ``module_guards`` Dynamo skips its guards on nn.Module state. The update's
     modules keep their structure for the whole run and their parameters change in place, so
-    those guards never fire; checking them cost ~0.4 ms per update on our CPU
-    (``benchmarks/bench_recipe.txt``).
+    those guards never fire, and checking them at every call costs time (rows ``compiled`` and
+    ``compiled+g`` of ``benchmarks/bench_loss.txt``).
     """
     if compile_cfg["enabled"]:
         from torch._inductor import list_mode_options

@@ -98,7 +98,7 @@ class OpaqueReLU(nn.Module):
 
     Compiling a forward + backward through ``nn.ReLU``, AOTAutograd saves a bool mask ``x <= 0``
     per ReLU for the backward (a 1-byte mask is the cheapest tensor to keep), and inductor's
-    vectorised CPU kernels store bool tensors ~40x slower than float ones
+    vectorised CPU kernels store bool tensors ~45x slower than float ones
     (``benchmarks/bench_inductor_masks.txt``): the compiled update was slower than eager.
     Here ReLU and its gradient are custom operators, so the graph split keeps the ReLU's float
     output for the backward, as eager autograd does; inductor then lowers both to the usual

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs every line of queue.txt through recipes/train.py, two at a time (one core each), into
+# Runs every line of queue.txt (or of $QUEUE) through recipes/train.py, two at a time (one core each), into
 # RUNS_DIR (default runs/results). A run that finished (DONE marker) or whose folder is committed
 # in benchmarks/results/runs/ is skipped, so the queue can be restarted, also on a fresh machine. Common settings: evaluation every 5k frames (5 deterministic episodes), no progress bar.
 set -u
@@ -19,4 +19,4 @@ run_one() {
     >"$RUNS_DIR/$name.log" 2>&1 && touch "$dir/DONE"
 }
 export -f run_one; export RUNS_DIR
-grep -v '^#' benchmarks/results/queue.txt | grep -v '^\s*$' | xargs -P "$JOBS" -L 1 bash -c 'run_one "$@"' _
+grep -v '^#' "${QUEUE:-benchmarks/results/queue.txt}" | grep -v '^\s*$' | xargs -P "$JOBS" -L 1 bash -c 'run_one "$@"' _
