@@ -33,6 +33,18 @@ def test_smoke_loss_x_collector(tmp_path, loss, collector):
 
 
 @pytest.mark.timeout(300)
+@pytest.mark.parametrize("loss", ["csac", "td3"])
+def test_compiled_run_writes_every_checkpoint(tmp_path, loss):
+    """A compiled update (module guards off, the default) must not corrupt the loss state that
+    checkpoints save: SACLoss's lazily registered target-entropy buffer once vanished after the
+    first checkpoint of a compiled run."""
+    run = tmp_path / "run"
+    proc = run_train(run, *TINY, f"loss={loss}", "compile.enabled=true", "total_frames=600", "checkpoint.every_frames=200")
+    assert "finished: 600 frames" in proc.stdout, proc.stdout  # saved at 200, 400 and 600
+    assert _checkpoints(run)[-1] == "checkpoint-000000000600"
+
+
+@pytest.mark.timeout(300)
 def test_mujoco_smoke(tmp_path):
     run = tmp_path / "run"
     proc = run_train(

@@ -81,6 +81,10 @@ def make_loss(
     if estimator == "td_lambda":
         estimator_kwargs["lmbda"] = float(loss_cfg["lmbda"])
     loss.make_value_estimator(VALUE_ESTIMATORS[estimator], **estimator_kwargs)
+    if isinstance(loss, SACLoss):
+        # SACLoss registers its target-entropy buffer on first access. Do it now: a compiled
+        # update that traced the registration would replay it at every call without module guards.
+        loss.target_entropy
     return loss, SoftUpdate(loss, eps=float(loss_cfg["target_update_eps"]))
 
 

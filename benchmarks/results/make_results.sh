@@ -32,3 +32,8 @@ results ablation $R/ablation_* $R/halfcheetah_*_seed0 --group-by loss.prior_upda
   --max-frames 30000 --last-k 2
 # Friction x2.5 from 25k frames, 50k frames: final return = mean of the evaluations at 45k and 50k.
 results shift $R/shift_* --env-by env.shift.at_frames --last-k 2
+# Friction x2.5 from 100k frames on a trained policy, 150k frames: final return = mean of the
+# evaluations at 145k and 150k.
+results shift_trained $R/shift100k_* --env-by env.shift.at_frames --last-k 2
+# The compiled update (compile.enabled=true), seed 0, 100k frames: final = mean at 90k, 95k, 100k.
+results compiled $R/compiled_* --group-by compile.enabled --last-k 3
