@@ -82,7 +82,7 @@ def make_update(loss_cls, compiled: bool, loop_critics: bool = False, module_gua
         total.backward()
         return out
 
-    fwd_bwd = compile_update(step, {**RECIPE_COMPILE, "enabled": compiled, "module_guards": module_guards})
+    fwd_bwd = compile_update(step, {**RECIPE_COMPILE, "enabled": compiled, "module_guards": module_guards}, loss)
 
     def update(batch):
         fwd_bwd(batch)

@@ -147,7 +147,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     # TD3 updates its actor and targets every `policy_delay` critic updates.
     policy_delay = loss_cfg.get("policy_delay", 1)
     critic_update = make_update(loss_module, optimizer, target_updater, clip_grad_norm=clip, update_actor=False)
-    update, critic_update = (compile_update(fn, cfg["compile"]) for fn in (update, critic_update))
+    update, critic_update = (compile_update(fn, cfg["compile"], loss_module) for fn in (update, critic_update))
 
     timer, metrics = PhaseTimer(), TrainingMetrics()
     pbar = tqdm.tqdm(

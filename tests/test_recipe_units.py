@@ -99,7 +99,7 @@ def test_compiled_update_matches_eager(loss_name):
         modules.append((loss, make_update(loss, make_optimizer(cfg["optim"], loss), target_updater)))
     (eager_loss, eager), (comp_loss, compiled) = modules
     comp_loss.load_state_dict(eager_loss.state_dict())  # the same parameter names either way
-    compiled = compile_update(compiled, cfg["compile"])
+    compiled = compile_update(compiled, cfg["compile"], comp_loss)
     old = inductor_config.fallback_random, dynamo_config.error_on_recompile
     inductor_config.fallback_random = True
     try:

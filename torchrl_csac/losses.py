@@ -81,10 +81,6 @@ def make_loss(
     if estimator == "td_lambda":
         estimator_kwargs["lmbda"] = float(loss_cfg["lmbda"])
     loss.make_value_estimator(VALUE_ESTIMATORS[estimator], **estimator_kwargs)
-    if isinstance(loss, SACLoss):
-        # SACLoss registers its target-entropy buffer on first access. Do it now: a compiled
-        # update that traced the registration would replay it at every call without module guards.
-        loss.target_entropy
     return loss, SoftUpdate(loss, eps=float(loss_cfg["target_update_eps"]))
 
 
@@ -122,7 +118,7 @@ def loss_terms(out) -> list[str]:
     return [key for key in out.keys() if isinstance(key, str) and key.startswith("loss_")]
 
 
-def compile_update(update, compile_cfg: Mapping[str, Any]):
+def compile_update(update, compile_cfg: Mapping[str, Any], loss: LossModule):
     """The recipe's ``compile`` group applied to an update function (loss, backward, optimiser
     and target steps): ``torch.compile`` with ``mode``, then CUDA graphs (TorchRL's
     ``CudaGraphModule``, as its own recipes use) when ``cudagraphs`` is set.
@@ -130,9 +126,13 @@ def compile_update(update, compile_cfg: Mapping[str, Any]):
     Without ``module_guards`` Dynamo skips its guards on nn.Module state. The update's
     modules keep their structure for the whole run and their parameters change in place, so
     those guards never fire, and checking them at every call costs time (rows ``compiled`` and
-    ``compiled+g`` of ``benchmarks/bench_loss.txt``).
+    ``compiled+g`` of ``benchmarks/bench_loss.txt``). What ``loss`` (the module ``update`` runs)
+    creates lazily is created first: a compiled update that traced its creation would replay it
+    at every call, unguarded.
     """
     if compile_cfg["enabled"]:
+        if isinstance(loss, SACLoss):
+            loss.target_entropy  # SACLoss registers this buffer on first access
         from torch._inductor import list_mode_options
 
         options = dict(list_mode_options(compile_cfg["mode"] or "default"))
