@@ -22,7 +22,8 @@ KL_ESTIMATORS = ("exact", "sample")
 LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
 # Policies whose pre-squash distributions have a closed-form KL in torch.distributions.
 _CLOSED_FORM_KL = (TanhNormal, IndependentNormal, D.Normal)
-_PRIOR = "_prior_dist_params"  # where forward() hands π₀'s loc/scale to the loss terms
+# Where forward() hands π₀'s pre-squash loc/scale to the loss terms (in a shallow copy of the batch).
+_PRIOR_LOC, _PRIOR_SCALE = "_prior_loc", "_prior_scale"
 
 
 class CSACLoss(SACLoss):
@@ -289,25 +290,26 @@ class CSACLoss(SACLoss):
         if prior is None:  # another family: each term runs π₀ itself
             return tensordict
         (loc, next_loc), (scale, next_scale) = prior[0].chunk(2), prior[1].chunk(2)
-        batch = tensordict.batch_size
         tensordict = tensordict.copy()
-        tensordict.set("next", tensordict.get("next").copy())
-        tensordict.set(_PRIOR, TensorDict({"loc": loc, "scale": scale}, batch))
-        tensordict.set(("next", _PRIOR), TensorDict({"loc": next_loc, "scale": next_scale}, batch))
+        next_td = tensordict.get("next").copy()
+        tensordict.set("next", next_td)
+        for td, loc_, scale_ in ((tensordict, loc, scale), (next_td, next_loc, next_scale)):
+            td.set(_PRIOR_LOC, loc_)
+            td.set(_PRIOR_SCALE, scale_)
         return tensordict
 
     def _sample_with_kl(self, tensordict: TensorDictBase) -> tuple[Tensor, Tensor, Tensor]:
         """Draw a reparameterised action from π(·|s); return it, its log-prob and KL(π‖π₀) at s."""
         dist = self._policy_dist(tensordict, self.actor_network_params)
-        attached = tensordict.get(_PRIOR, None)
-        if attached is None:
+        prior_loc = tensordict.get(_PRIOR_LOC, None)
+        if prior_loc is None:
             with torch.no_grad():
                 prior = _pre_squash(self._policy_dist(
                     tensordict.select(*self.actor_network.in_keys, strict=False),
                     self.prior_actor_network_params,
                 ))
         else:
-            prior = _normal_like(_pre_squash(dist), attached.get("loc"), attached.get("scale"))
+            prior = _normal_like(_pre_squash(dist), prior_loc, tensordict.get(_PRIOR_SCALE))
         if self.kl_estimator == "exact":
             action, log_prob = compute_rsample_log_prob(dist)
             kl = _exact_kl(_pre_squash(dist), prior, batch_dims=log_prob.ndim)
