@@ -33,7 +33,9 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 from torchrl.checkpoint import StopOnSignal, resume_config
 
-from torchrl_csac.checkpoint import make_checkpointer, read_run_state, resolve_checkpoint_path
+from torchrl_csac.checkpoint import (
+    complete_resumed_config, make_checkpointer, read_run_state, resolve_checkpoint_path,
+)
 from torchrl_csac.collectors import make_collector, sync_weights
 from torchrl_csac.config import ConfigError, validate
 from torchrl_csac.distributed import CollectorWorkerError
@@ -295,7 +297,7 @@ def main(cfg: DictConfig) -> None:
     try:
         if cfg.resume:
             resume_path = resolve_checkpoint_path(to_absolute_path(cfg.resume))
-            cfg = resume_config(cfg, resume_path)
+            cfg = complete_resumed_config(resume_config(cfg, resume_path), cfg, CONF_DIR)
         plain = validate(cfg)
     except (ConfigError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)

@@ -147,3 +147,23 @@ def test_train_summary_splits_steady_state_frame_time_by_phase(tmp_path):
     assert all(phases[name] > 0 for name in ("collect", "sample", "update"))
     # the phases are parts of the same steady-state window as train_fps
     assert sum(phases.values()) <= 1e3 / summary["train_fps"] * 1.01
+
+
+def test_resumed_config_gains_keys_added_after_the_checkpoint_but_not_another_options_keys():
+    from omegaconf import OmegaConf
+
+    from recipe_helpers import CONF
+    from torchrl_csac.checkpoint import complete_resumed_config
+
+    # A SAC run's config as an older recipe saved it: no compile.module_guards yet.
+    saved = OmegaConf.to_container(compose("loss=sac", "compile.enabled=true"), resolve=False)
+    del saved["compile"]["module_guards"]
+    # Resumed with the default loss group (csac) composed: only the missing plain key is filled.
+    composed = compose("compile.enabled=true")
+    config = complete_resumed_config(OmegaConf.create(saved), composed, CONF)
+    assert config.compile.module_guards is False and config.compile.enabled is True
+    assert config.loss == OmegaConf.create(saved["loss"])  # no CSAC keys (beta, prior_update, ...)
+    assert validate(config)["loss"]["name"] == "sac"
+    # Without the completion the old config fails validation on the missing key.
+    with pytest.raises(ValueError, match="compile.module_guards is missing"):
+        validate(OmegaConf.create(saved))

@@ -22,7 +22,7 @@ from typing import Any
 
 from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer, resolve_checkpoint_path
 
-__all__ = ["make_checkpointer", "resolve_checkpoint_path", "read_run_state", "load_run"]
+__all__ = ["make_checkpointer", "resolve_checkpoint_path", "read_run_state", "load_run", "complete_resumed_config"]
 
 
 def make_checkpointer(
@@ -61,6 +61,36 @@ def make_checkpointer(
         exclude=() if ckpt_cfg["include_replay_buffer"] else ("replay_buffer",),
         resume_path=resume_path,
     )
+
+
+def complete_resumed_config(resumed, composed, conf_dir: str | Path):
+    """A resumed run's config (``resume_config``: the checkpoint's saved config with this
+    invocation's overrides) completed with the keys it lacks, taken from ``composed`` (this
+    invocation's config): the keys the recipe gained after the checkpoint was written.
+
+    Sections of the config groups with several options (``loss``, ``env``, ``collector``, ...)
+    keep only their saved keys: which keys such a section has depends on its option, which a
+    saved config does not name (a SAC run resumed without ``loss=sac`` must not gain CSAC's
+    keys). A key missing there is still reported by ``validate`` and can be given as
+    ``key=value``.
+    """
+    from omegaconf import OmegaConf
+
+    optioned = {d.name for d in Path(conf_dir).iterdir() if d.is_dir() and len(list(d.glob("*.yaml"))) > 1}
+    config = OmegaConf.to_container(resumed, resolve=False)
+    current = OmegaConf.to_container(composed, resolve=False)
+
+    def fill(into: dict, source: dict, top: bool) -> None:
+        for key, value in source.items():
+            if top and (key in optioned or key == "hydra"):
+                continue
+            if key not in into:
+                into[key] = value
+            elif isinstance(value, dict) and isinstance(into[key], dict):
+                fill(into[key], value, top=False)
+
+    fill(config, current, top=True)
+    return OmegaConf.create(config)
 
 
 def read_run_state(path: str | Path) -> dict[str, Any]:
