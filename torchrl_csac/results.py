@@ -404,6 +404,71 @@ def markdown_table(summaries: Sequence[GroupSummary], *, last_k: int = 5, metric
     return "\n".join(lines) + "\n" + note + "\n"
 
 
+@dataclass
+class ShiftResponse:
+    """How one run's return answered a change at ``at`` frames (a dynamics shift, a fork)."""
+
+    run: Run
+    before: float           # the return at the last evaluation at or before the change
+    dip: float              # the lowest return after it, up to its recovery (or to the end)
+    recovery: float | None  # frames from the change to the first evaluation back at the threshold
+
+
+def shift_response(
+    runs: Sequence[Run], at: float, *, metric: str = EVAL_TAG, recovered: float = 0.95
+) -> list[ShiftResponse]:
+    """Per run with evaluations on both sides of ``at``: its return just before, its dip, and the
+    frames it took to get back to ``recovered`` x that return (``before - (1 - recovered) * |before|``,
+    so that a negative return has a threshold below it, too). ``recovery`` is ``None`` for a run
+    that never got back. The paper's claim this measures: CSAC recovers from a friction change in
+    about 10k steps."""
+    out = []
+    for run in sorted(runs, key=lambda r: r.key):
+        steps, values = run.curves.get(metric, (np.array([]), np.array([])))
+        pre, post = steps <= at, steps > at
+        if not pre.any() or not post.any():
+            continue
+        before = float(values[pre][-1])
+        threshold = before - (1 - recovered) * abs(before)
+        after_steps, after_values = steps[post], values[post]
+        back = np.flatnonzero(after_values >= threshold)
+        dip = float(after_values[: back[0] + 1 if len(back) else None].min())
+        recovery = float(after_steps[back[0]] - at) if len(back) else None
+        out.append(ShiftResponse(run, before, dip, recovery))
+    return out
+
+
+def shift_table(responses: Sequence[ShiftResponse], at: float, *, recovered: float = 0.95) -> str:
+    """Markdown: per (env, algorithm), mean return before the change, mean dip (and its depth in
+    % of the return before), and the recovery frames of each seed."""
+    lines = [
+        f"| env | algorithm | seeds | return before {int(at):,} (mean) | dip (mean) | dip depth (mean) "
+        "| frames to recover, per seed | recovered |",
+        "|---|---|---:|---:|---:|---:|---|---:|",
+    ]
+    groups: dict[tuple[str, str], list[ShiftResponse]] = defaultdict(list)
+    for r in responses:
+        groups[(r.run.env, r.run.algorithm)].append(r)
+    for (env, algorithm), group in sorted(groups.items()):
+        depth = [100 * (g.before - g.dip) / abs(g.before) for g in group if g.before]
+        per_seed = ", ".join(
+            f"{g.run.seed}: " + ("never" if g.recovery is None else f"{int(g.recovery):,}") for g in group
+        )
+        lines.append(
+            f"| {env} | {algorithm} | {len(group)} | {_num(float(np.mean([g.before for g in group])))} "
+            f"| {_num(float(np.mean([g.dip for g in group])))} "
+            f"| {_num(float(np.mean(depth)) if depth else None)} % | {per_seed} "
+            f"| {sum(g.recovery is not None for g in group)}/{len(group)} |"
+        )
+    note = (
+        f"\nReturn before: the evaluation at or just before frame {int(at):,}. Dip: the lowest evaluation "
+        f"after it up to the first one back at {recovered:.0%} of the return before or better (or to the "
+        "end of the run); a negative depth means no evaluation fell below the return before. Frames to "
+        "recover: from the change to that evaluation (a multiple of the evaluation interval)."
+    )
+    return "\n".join(lines) + "\n" + note + "\n"
+
+
 def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9.-]+", "_", text).strip("_")
 
@@ -533,10 +598,12 @@ def write_results(
     reps: int = 50_000,
     seed: int = 0,
     write_csv: bool = True,
+    shift_at: float | None = None,
 ) -> dict[str, object]:
     """Write ``results.md`` (table), ``summary.csv`` (its numbers), ``curves.csv`` (raw curves) and
-    ``runs.csv`` (each run's protocol fields), both unless ``write_csv`` is false, and
-    ``curves_<env>.png`` / ``kl_<env>.png`` into ``out_dir``."""
+    ``runs.csv`` (each run's protocol fields), both unless ``write_csv`` is false,
+    ``curves_<env>.png`` / ``kl_<env>.png``, and with ``shift_at`` the dip-and-recovery table
+    ``recovery.md`` (:func:`shift_table`) into ``out_dir``."""
     runs = [r for r in runs if metric in r.curves]
     if not runs:
         raise ValueError(f"no run has '{metric}' scalars")
@@ -547,6 +614,10 @@ def write_results(
     if any(r.meta for r in runs):
         table += "\n" + protocol_line(runs) + "\n"
     (out_dir / "results.md").write_text(table)
+    if shift_at is not None:
+        recovery = shift_table(shift_response(runs, shift_at, metric=metric), shift_at)
+        (out_dir / "recovery.md").write_text(recovery)
+        table += "\n" + recovery
     with open(out_dir / "summary.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["env", "algorithm", "seeds", "n", "frames_min", "frames_max", "finals", "mean", "std",

@@ -30,10 +30,14 @@ results main $R/halfcheetah_* $R/hopper_* --last-k 3
 # final return = mean of the evaluations at 25k and 30k.
 results ablation $R/ablation_* $R/halfcheetah_*_seed0 --group-by loss.prior_update --group-by loss.beta \
   --max-frames 30000 --last-k 2
-# Friction x2.5 from 25k frames, 50k frames: final return = mean of the evaluations at 45k and 50k.
-results shift $R/shift_* --env-by env.shift.at_frames --last-k 2
+# Friction x2.5 from 25k frames, 50k frames: final return = mean of the evaluations at 45k and 50k;
+# recovery.md: the dip after the shift and the frames to get back to 95 % of the return before.
+results shift $R/shift_* --env-by env.shift.at_frames --last-k 2 --shift-at 25000
 # Friction x2.5 from 100k frames on a trained policy, 150k frames: final return = mean of the
 # evaluations at 145k and 150k.
-results shift_trained $R/shift100k_* --env-by env.shift.at_frames --last-k 2
+results shift_trained $R/shift100k_* --env-by env.shift.at_frames --last-k 2 --shift-at 100000
 # The compiled update (compile.enabled=true), seed 0, 100k frames: final = mean at 90k, 95k, 100k.
 results compiled $R/compiled_* --group-by compile.enabled --last-k 3
+# Trained policies (100k frames, seeds 2-4) forked at 100k onto a fresh replay buffer, 50k frames
+# more, with friction x2.5 from the fork on and without (control): final = mean at 145k and 150k.
+results fork100k $R/fork100k_* --env-by env.shift.at_frames --last-k 2 --shift-at 100000

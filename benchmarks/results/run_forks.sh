@@ -26,7 +26,7 @@ state = json.loads(path.read_text())
 state["run_dir"] = str(pathlib.Path(sys.argv[2]).resolve())
 path.write_text(json.dumps(state, indent=2))
 PY
-  python recipes/train.py resume="$dir/$ckpt" "$@" compile.enabled=true compile.module_guards=false eval.every_frames=5000 \
+  python recipes/train.py resume="$dir/$ckpt" "$@" compile.enabled=true eval.every_frames=5000 \
     progress_bar=false hydra.run.dir="$dir" hydra.output_subdir=.hydra_resume \
     >"$RUNS_DIR/$name.log" 2>&1 || exit 1
   # The results tool labels a run by .hydra/config.yaml: write the config the fork trained with.
