@@ -328,25 +328,27 @@ def test_max_frames_cuts_every_curve_before_the_final_return(tmp_path):
 
 
 def test_shift_response_measures_return_before_dip_and_frames_to_recover(tmp_path):
-    steps = np.arange(0.0, 70_000, 10_000)  # evaluations every 10k frames, a change at 30k
+    steps = np.arange(0.0, 70_000, 10_000)  # evaluations every 10k frames, a change at 35k
     quick = R.Run("E", "csac", 0, "a", {"eval/return": (steps, np.array([0, 50, 90, 100, 60, 96, 40.0]))})
     never = R.Run("E", "sac", 1, "b", {"eval/return": (steps, np.array([0, 50, 90, -100, -300, -110, -200.0]))})
     late = R.Run("E", "sac", 2, "c", {"eval/return": (steps[:4], np.array([0, 1, 2, 3.0]))})  # ends at 30k
-    responses = R.shift_response([quick, never, late], 30_000)
+    responses = R.shift_response([quick, never, late], 35_000)
     assert [r.run.seed for r in responses] == [0, 1]  # no evaluation after the change: left out
     first, second = responses
-    # Before = 100 (at 30k); 96 >= 95 at 50k: recovered after 20k frames; the dip on the way is 60
-    # (the 40 after recovery does not count).
-    assert (first.before, first.dip, first.recovery) == (100.0, 60.0, 20_000.0)
+    # Before = 100 (at 30k); 96 >= 95 at 50k: recovered 15k frames after the change; the dip on the
+    # way is 60 (the 40 after recovery does not count).
+    assert (first.before, first.dip, first.recovery) == (100.0, 60.0, 15_000.0)
     # A negative return: the threshold is -105, never reached again; the dip is the lowest after.
     assert (second.before, second.dip, second.recovery) == (-100.0, -300.0, None)
-    table = R.shift_table(responses, 30_000)
-    assert "| E | csac | 1 | 100.0 | 60.0 | 40.0 % | 0: 20,000 | 1/1 |" in table
+    table = R.shift_table(responses, 35_000)
+    assert "| E | csac | 1 | 100.0 | 60.0 | 40.0 % | 0: 15,000 | 1/1 |" in table
     assert "| E | sac | 1 | -100.0 | -300.0 | 200.0 % | 1: never | 0/1 |" in table
+    # An evaluation at the change itself counts as after it (the shift applies from that frame).
+    assert R.shift_response([quick], 30_000)[0].before == 90.0
     # The command line writes it next to the results table.
     run_dir = tmp_path / "runs"
     make_run(run_dir / "s0", seed=0, returns=[0, 1000, 2000, 1000, 1500, 2000])  # at 10k ... 60k
     cli = _load_cli()
-    assert cli.main([str(run_dir), "--out", str(tmp_path / "out"), "--reps", "100", "--shift-at", "30000"]) == 0
-    assert "| HalfCheetah-v4 | csac | 1 | 2000.0 | 1000.0 | 50.0 % | 0: 30,000 | 1/1 |" in (
+    assert cli.main([str(run_dir), "--out", str(tmp_path / "out"), "--reps", "100", "--shift-at", "35000"]) == 0
+    assert "| HalfCheetah-v4 | csac | 1 | 2000.0 | 1000.0 | 50.0 % | 0: 25,000 | 1/1 |" in (
         tmp_path / "out" / "recovery.md").read_text()

@@ -409,7 +409,7 @@ class ShiftResponse:
     """How one run's return answered a change at ``at`` frames (a dynamics shift, a fork)."""
 
     run: Run
-    before: float           # the return at the last evaluation at or before the change
+    before: float           # the return at the last evaluation before the change
     dip: float              # the lowest return after it, up to its recovery (or to the end)
     recovery: float | None  # frames from the change to the first evaluation back at the threshold
 
@@ -417,15 +417,16 @@ class ShiftResponse:
 def shift_response(
     runs: Sequence[Run], at: float, *, metric: str = EVAL_TAG, recovered: float = 0.95
 ) -> list[ShiftResponse]:
-    """Per run with evaluations on both sides of ``at``: its return just before, its dip, and the
-    frames it took to get back to ``recovered`` x that return (``before - (1 - recovered) * |before|``,
+    """Per run with evaluations on both sides of ``at``: its return just before (an evaluation at
+    frame ``at`` itself already runs under a shift that starts there), its dip, and the frames it
+    took to get back to ``recovered`` x that return (``before - (1 - recovered) * |before|``,
     so that a negative return has a threshold below it, too). ``recovery`` is ``None`` for a run
     that never got back. The paper's claim this measures: CSAC recovers from a friction change in
     about 10k steps."""
     out = []
     for run in sorted(runs, key=lambda r: r.key):
         steps, values = run.curves.get(metric, (np.array([]), np.array([])))
-        pre, post = steps <= at, steps > at
+        pre, post = steps < at, steps >= at
         if not pre.any() or not post.any():
             continue
         before = float(values[pre][-1])
@@ -461,7 +462,8 @@ def shift_table(responses: Sequence[ShiftResponse], at: float, *, recovered: flo
             f"| {sum(g.recovery is not None for g in group)}/{len(group)} |"
         )
     note = (
-        f"\nReturn before: the evaluation at or just before frame {int(at):,}. Dip: the lowest evaluation "
+        f"\nReturn before: the last evaluation before frame {int(at):,} (one at that frame already runs "
+        "under a shift starting there). Dip: the lowest evaluation "
         f"after it up to the first one back at {recovered:.0%} of the return before or better (or to the "
         "end of the run); a negative depth means no evaluation fell below the return before. Frames to "
         "recover: from the change to that evaluation (a multiple of the evaluation interval)."
