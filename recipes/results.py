@@ -33,9 +33,13 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="config field added to the algorithm label, e.g. loss.prior_update (repeatable)")
     p.add_argument("--env-by", action="append", default=[], metavar="FIELD",
                    help="config field added to the env label, e.g. a dynamics-shift setting (repeatable)")
-    p.add_argument("--shift-at", type=int, default=None, metavar="FRAMES",
-                   help="also write recovery.md: each group's return before FRAMES, its dip after, "
-                        "and the frames each seed took to recover (a dynamics shift, a fork)")
+    change = p.add_mutually_exclusive_group()
+    change.add_argument("--shift-at", type=int, default=None, metavar="FRAMES",
+                        help="also write recovery.md: each group's return before a dynamics shift at FRAMES "
+                             "(env.shift.at_frames), its dip after, and the frames each seed took to recover")
+    change.add_argument("--fork-at", type=int, default=None, metavar="FRAMES",
+                        help="the same for runs forked or resumed at a checkpoint of FRAMES frames (their "
+                             "evaluation at FRAMES is the source run's, so it counts as before)")
     p.add_argument("--keep-duplicates", action="store_true",
                    help="keep every run sharing env/algorithm/seed (default: keep the longest one)")
     p.add_argument("--reps", type=int, default=50_000, help="bootstrap replications (default: %(default)s)")
@@ -72,14 +76,14 @@ def main(argv=None) -> int:
                          and (out / "curves.csv").resolve() == Path(args.from_csv[0]).resolve())
         result = write_results(
             runs, out, metric=args.metric, last_k=args.last_k, reps=args.reps, seed=args.bootstrap_seed,
-            write_csv=write_csv, shift_at=args.shift_at,
+            write_csv=write_csv, shift_at=args.shift_at, fork_at=args.fork_at,
         )
     except (FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(result["table"])
     log(f"{len(runs)} runs -> {out}/results.md, summary.csv, "
-        + ("recovery.md, " if args.shift_at is not None else "")
+        + ("recovery.md, " if args.shift_at is not None or args.fork_at is not None else "")
         + ("curves.csv, " if write_csv else "")
         + ", ".join(p.name for p in result["pngs"]))
     return 0

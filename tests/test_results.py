@@ -343,8 +343,10 @@ def test_shift_response_measures_return_before_dip_and_frames_to_recover(tmp_pat
     table = R.shift_table(responses, 35_000)
     assert "| E | csac | 1 | 100.0 | 60.0 | 40.0 % | 0: 15,000 | 1/1 |" in table
     assert "| E | sac | 1 | -100.0 | -300.0 | 200.0 % | 1: never | 0/1 |" in table
-    # An evaluation at the change itself counts as after it (the shift applies from that frame).
+    # An evaluation at the change frame counts as after a shift, as before a fork.
     assert R.shift_response([quick], 30_000)[0].before == 90.0
+    forked = R.shift_response([quick], 30_000, evaluated_after=False)[0]
+    assert (forked.before, forked.dip, forked.recovery) == (100.0, 60.0, 20_000.0)
     # The command line writes it next to the results table.
     run_dir = tmp_path / "runs"
     make_run(run_dir / "s0", seed=0, returns=[0, 1000, 2000, 1000, 1500, 2000])  # at 10k ... 60k

@@ -415,18 +415,25 @@ class ShiftResponse:
 
 
 def shift_response(
-    runs: Sequence[Run], at: float, *, metric: str = EVAL_TAG, recovered: float = 0.95
+    runs: Sequence[Run], at: float, *, evaluated_after: bool = True, metric: str = EVAL_TAG,
+    recovered: float = 0.95,
 ) -> list[ShiftResponse]:
-    """Per run with evaluations on both sides of ``at``: its return just before (an evaluation at
-    frame ``at`` itself already runs under a shift that starts there), its dip, and the frames it
-    took to get back to ``recovered`` x that return (``before - (1 - recovered) * |before|``,
-    so that a negative return has a threshold below it, too). ``recovery`` is ``None`` for a run
-    that never got back. The paper's claim this measures: CSAC recovers from a friction change in
-    about 10k steps."""
+    """Per run with evaluations on both sides of the change at frame ``at``: its return just
+    before, its dip, and the frames it took to get back to ``recovered`` x that return
+    (``before - (1 - recovered) * |before|``, so that a negative return has a threshold below it,
+    too). ``recovery`` is ``None`` for a run that never got back. The paper's claim this measures:
+    CSAC recovers from a friction change in about 10k steps.
+
+    ``evaluated_after``: whether an evaluation at frame ``at`` itself counts as after the change.
+    It does for the recipe's dynamics shift (``env.shift.at_frames``: the evaluation env already
+    runs the new dynamics there); it does not for a run forked or resumed at a checkpoint of
+    frame ``at``, whose evaluation there is the source run's.
+    """
     out = []
     for run in sorted(runs, key=lambda r: r.key):
         steps, values = run.curves.get(metric, (np.array([]), np.array([])))
-        pre, post = steps < at, steps >= at
+        post = steps >= at if evaluated_after else steps > at
+        pre = ~post
         if not pre.any() or not post.any():
             continue
         before = float(values[pre][-1])
@@ -439,11 +446,13 @@ def shift_response(
     return out
 
 
-def shift_table(responses: Sequence[ShiftResponse], at: float, *, recovered: float = 0.95) -> str:
+def shift_table(
+    responses: Sequence[ShiftResponse], at: float, *, evaluated_after: bool = True, recovered: float = 0.95
+) -> str:
     """Markdown: per (env, algorithm), mean return before the change, mean dip (and its depth in
     % of the return before), and the recovery frames of each seed."""
     lines = [
-        f"| env | algorithm | seeds | return before {int(at):,} (mean) | dip (mean) | dip depth (mean) "
+        "| env | algorithm | seeds | return before (mean) | dip (mean) | dip depth (mean) "
         "| frames to recover, per seed | recovered |",
         "|---|---|---:|---:|---:|---:|---|---:|",
     ]
@@ -462,8 +471,9 @@ def shift_table(responses: Sequence[ShiftResponse], at: float, *, recovered: flo
             f"| {sum(g.recovery is not None for g in group)}/{len(group)} |"
         )
     note = (
-        f"\nReturn before: the last evaluation before frame {int(at):,} (one at that frame already runs "
-        "under a shift starting there). Dip: the lowest evaluation "
+        f"\nChange at frame {int(at):,}. Return before: the last evaluation before it (one at frame "
+        f"{int(at):,} counts as {'after: the shift already applies there' if evaluated_after else 'before: the source run evaluated it'}). "
+        "Dip: the lowest evaluation "
         f"after it up to the first one back at {recovered:.0%} of the return before or better (or to the "
         "end of the run); a negative depth means no evaluation fell below the return before. Frames to "
         "recover: from the change to that evaluation (a multiple of the evaluation interval)."
@@ -601,11 +611,12 @@ def write_results(
     seed: int = 0,
     write_csv: bool = True,
     shift_at: float | None = None,
+    fork_at: float | None = None,
 ) -> dict[str, object]:
     """Write ``results.md`` (table), ``summary.csv`` (its numbers), ``curves.csv`` (raw curves) and
     ``runs.csv`` (each run's protocol fields), both unless ``write_csv`` is false,
-    ``curves_<env>.png`` / ``kl_<env>.png``, and with ``shift_at`` the dip-and-recovery table
-    ``recovery.md`` (:func:`shift_table`) into ``out_dir``."""
+    ``curves_<env>.png`` / ``kl_<env>.png``, and with ``shift_at`` or ``fork_at`` the
+    dip-and-recovery table ``recovery.md`` (:func:`shift_table`) into ``out_dir``."""
     runs = [r for r in runs if metric in r.curves]
     if not runs:
         raise ValueError(f"no run has '{metric}' scalars")
@@ -616,8 +627,10 @@ def write_results(
     if any(r.meta for r in runs):
         table += "\n" + protocol_line(runs) + "\n"
     (out_dir / "results.md").write_text(table)
-    if shift_at is not None:
-        recovery = shift_table(shift_response(runs, shift_at, metric=metric), shift_at)
+    if shift_at is not None or fork_at is not None:
+        at, after = (shift_at, True) if shift_at is not None else (fork_at, False)
+        responses = shift_response(runs, at, evaluated_after=after, metric=metric)
+        recovery = shift_table(responses, at, evaluated_after=after)
         (out_dir / "recovery.md").write_text(recovery)
         table += "\n" + recovery
     with open(out_dir / "summary.csv", "w", newline="") as fh:

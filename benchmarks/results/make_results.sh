@@ -40,4 +40,4 @@ results shift_trained $R/shift100k_* --env-by env.shift.at_frames --last-k 2 --s
 results compiled $R/compiled_* --group-by compile.enabled --last-k 3
 # Trained policies (100k frames, seeds 2-4) forked at 100k onto a fresh replay buffer, 50k frames
 # more, with friction x2.5 from the fork on and without (control): final = mean at 145k and 150k.
-results fork100k $R/fork100k_* --env-by env.shift.at_frames --last-k 2 --shift-at 100000
+results fork100k $R/fork100k_* --env-by env.shift.at_frames --last-k 2 --fork-at 100000
