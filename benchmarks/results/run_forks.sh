@@ -5,7 +5,7 @@
 # The fork folder gets the source's .hydra and TensorBoard events (so its curves start at 0) and
 # the checkpoint, whose recorded run folder is pointed at the fork: a resumed run writes its logs
 # there. The replay buffer is not in the checkpoints, so each fork learns on from a fresh buffer.
-# Forks run compiled (same learning, 1.4x the speed). A fork that finished (DONE) or whose folder
+# Forks run compiled (the same update up to float rounding, at 1.4x the speed). A fork that finished (DONE) or whose folder
 # is committed in benchmarks/results/runs/ is skipped.
 set -u
 cd "$(dirname "$0")/../.."
