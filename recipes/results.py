@@ -58,6 +58,7 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
     out = Path(args.out)
+    change_at = args.shift_at if args.shift_at is not None else args.fork_at  # the flags exclude each other
     try:
         if not args.paths and (args.group_by or args.env_by):
             log("note: --group-by/--env-by apply to run folders only; a CSV keeps the labels it was written with")
@@ -76,14 +77,14 @@ def main(argv=None) -> int:
                          and (out / "curves.csv").resolve() == Path(args.from_csv[0]).resolve())
         result = write_results(
             runs, out, metric=args.metric, last_k=args.last_k, reps=args.reps, seed=args.bootstrap_seed,
-            write_csv=write_csv, shift_at=args.shift_at, fork_at=args.fork_at,
+            write_csv=write_csv, change_at=change_at, evaluated_after=args.fork_at is None,
         )
     except (FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(result["table"])
     log(f"{len(runs)} runs -> {out}/results.md, summary.csv, "
-        + ("recovery.md, " if args.shift_at is not None or args.fork_at is not None else "")
+        + ("recovery.md, " if change_at is not None else "")
         + ("curves.csv, " if write_csv else "")
         + ", ".join(p.name for p in result["pngs"]))
     return 0

@@ -340,7 +340,7 @@ def test_shift_response_measures_return_before_dip_and_frames_to_recover(tmp_pat
     assert (first.before, first.dip, first.recovery) == (100.0, 60.0, 15_000.0)
     # A negative return: the threshold is -105, never reached again; the dip is the lowest after.
     assert (second.before, second.dip, second.recovery) == (-100.0, -300.0, None)
-    table = R.shift_table(responses, 35_000)
+    table = R.shift_table([quick, never, late], 35_000)
     assert "| E | csac | 1 | 100.0 | 60.0 | 40.0 % | 0: 15,000 | 1/1 |" in table
     assert "| E | sac | 1 | -100.0 | -300.0 | 200.0 % | 1: never | 0/1 |" in table
     # An evaluation at the change frame counts as after a shift, as before a fork.

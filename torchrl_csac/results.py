@@ -447,10 +447,13 @@ def shift_response(
 
 
 def shift_table(
-    responses: Sequence[ShiftResponse], at: float, *, evaluated_after: bool = True, recovered: float = 0.95
+    runs: Sequence[Run], at: float, *, evaluated_after: bool = True, metric: str = EVAL_TAG,
+    recovered: float = 0.95,
 ) -> str:
-    """Markdown: per (env, algorithm), mean return before the change, mean dip (and its depth in
-    % of the return before), and the recovery frames of each seed."""
+    """Markdown of :func:`shift_response` (same arguments): per (env, algorithm), mean return
+    before the change, mean dip (and its depth in % of the return before), and the recovery
+    frames of each seed, with a caption naming the change frame and the threshold."""
+    responses = shift_response(runs, at, evaluated_after=evaluated_after, metric=metric, recovered=recovered)
     lines = [
         "| env | algorithm | seeds | return before (mean) | dip (mean) | dip depth (mean) "
         "| frames to recover, per seed | recovered |",
@@ -610,13 +613,13 @@ def write_results(
     reps: int = 50_000,
     seed: int = 0,
     write_csv: bool = True,
-    shift_at: float | None = None,
-    fork_at: float | None = None,
+    change_at: float | None = None,
+    evaluated_after: bool = True,
 ) -> dict[str, object]:
     """Write ``results.md`` (table), ``summary.csv`` (its numbers), ``curves.csv`` (raw curves) and
     ``runs.csv`` (each run's protocol fields), both unless ``write_csv`` is false,
-    ``curves_<env>.png`` / ``kl_<env>.png``, and with ``shift_at`` or ``fork_at`` the
-    dip-and-recovery table ``recovery.md`` (:func:`shift_table`) into ``out_dir``."""
+    ``curves_<env>.png`` / ``kl_<env>.png``, and with ``change_at`` the dip-and-recovery table
+    ``recovery.md`` (:func:`shift_table`, with ``evaluated_after``) into ``out_dir``."""
     runs = [r for r in runs if metric in r.curves]
     if not runs:
         raise ValueError(f"no run has '{metric}' scalars")
@@ -627,10 +630,8 @@ def write_results(
     if any(r.meta for r in runs):
         table += "\n" + protocol_line(runs) + "\n"
     (out_dir / "results.md").write_text(table)
-    if shift_at is not None or fork_at is not None:
-        at, after = (shift_at, True) if shift_at is not None else (fork_at, False)
-        responses = shift_response(runs, at, evaluated_after=after, metric=metric)
-        recovery = shift_table(responses, at, evaluated_after=after)
+    if change_at is not None:
+        recovery = shift_table(runs, change_at, evaluated_after=evaluated_after, metric=metric)
         (out_dir / "recovery.md").write_text(recovery)
         table += "\n" + recovery
     with open(out_dir / "summary.csv", "w", newline="") as fh:
