@@ -12,9 +12,12 @@ Adam is fused, as in the recipe.
 The FLOPs of one update are counted with torch.utils.flop_counter.FlopCounterMode and divided by
 the dense-matmul rate measured in the same run to give the update's physical bound on this CPU.
 The work CSAC adds that no implementation can skip is the prior's forward pass over the 512
-states and next states (the KL needs pi_0 at both). That pass alone (the actor's network, no
-gradients, same mode and threads) is timed in the same rounds: ``floor`` = (SAC + pass) / SAC is
-the CSAC/SAC ratio of a CSAC whose every other addition were free.
+states and next states (the KL needs pi_0 at both). A SAC update that also runs that pass (the
+actor's network with its own weights, no gradients, on the batch's [s; s'], before the loss,
+compiled with the rest in the compiled rows) is timed in the same rounds: ``floor`` =
+(SAC + pass) / SAC is the CSAC/SAC ratio of a CSAC whose every other addition were free. The pass
+is timed inside the update, not alone: alone, its weights and buffers stay hot in the cache and it
+takes markedly less time than it can inside an update.
 
     python benchmarks/bench_loss.py [--repeats 15] [--updates 50] [--no-compile]
 """
@@ -72,19 +75,27 @@ def make_batch():
     }, [BATCH])
 
 
-def make_update(loss_cls, compiled: bool, loop_critics: bool = False, module_guards: bool = False):
+def make_update(loss_cls, compiled: bool, loop_critics: bool = False, module_guards: bool = False,
+                prior_pass: bool = False):
+    """One update of ``loss_cls``; with ``prior_pass``, plus CSAC's one unavoidable addition:
+    a no-grad pass of a second actor network over the batch's states and next states."""
     actor, qvalue = make_networks(compiled)
+    prior_net = make_networks(compiled)[0].module[0].module
     loss = loss_cls(actor, qvalue, loss_function="l2", deactivate_vmap=loop_critics)
     loss.make_value_estimator(gamma=0.99)
     updater = SoftUpdate(loss, eps=0.995)
     optim = torch.optim.Adam(loss.parameters(), lr=3e-4, fused=True)  # as the recipe's optim group
 
     def step(batch):
+        prior_out = None
+        if prior_pass:  # where CSAC runs it: before the loss terms; returned, so not compiled away
+            with torch.no_grad():
+                prior_out = prior_net(torch.cat([batch["observation"], batch["next", "observation"]]))
         out = loss(batch)
         total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
         optim.zero_grad(set_to_none=False)
         total.backward()
-        return out
+        return out, prior_out
 
     fwd_bwd = compile_update(step, {**RECIPE_COMPILE, "enabled": compiled, "module_guards": module_guards}, loss)
 
@@ -94,18 +105,6 @@ def make_update(loss_cls, compiled: bool, loop_critics: bool = False, module_gua
         updater.step()
 
     return update, step
-
-
-def make_prior_pass(compiled: bool):
-    """The prior's forward over [s; s'] alone: the actor's parameter network on 512 states, no grad."""
-    net = make_networks(compiled)[0].module[0].module
-    states = torch.randn(2 * BATCH, N_OBS)
-
-    def prior_pass(_batch):
-        with torch.no_grad():
-            return net(states)
-
-    return compile_update(prior_pass, {**RECIPE_COMPILE, "enabled": compiled}, None)
 
 
 def time_updates(update, batch, n: int) -> float:
@@ -160,7 +159,7 @@ def main():
           f"{torch.get_num_threads()} default threads; batch {BATCH}, 2x256 MLPs, HalfCheetah sizes")
     batch = make_batch()
     header = f"{'mode':11s}{'critics':>8s}{'threads':>8s}{'SAC ms':>9s}{'CSAC ms':>9s}{'CSAC/SAC':>10s}" \
-             f"{'pass ms':>9s}{'floor':>7s}{'SAC GF':>8s}{'CSAC GF':>9s}{'GF ratio':>9s}{'matmul GF/s':>13s}{'SAC/bound':>11s}{'CSAC/bound':>11s}"
+             f"{'+pass ms':>10s}{'floor':>7s}{'SAC GF':>8s}{'CSAC GF':>9s}{'GF ratio':>9s}{'matmul GF/s':>13s}{'SAC/bound':>11s}{'CSAC/bound':>11s}"
     print(header)
     # (mode, compiled, loop critics, module guards kept)
     configs = [("eager", False, False, False), ("eager", False, True, False)]
@@ -169,10 +168,10 @@ def main():
     for mode, compiled, loop, guards in configs:
         updates = {name: make_update(cls, compiled, loop, guards) for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss))}
         flops = {name: update_flops(step, batch) for name, (_, step) in updates.items()}
-        prior_pass = make_prior_pass(compiled)
+        sac_and_pass = make_update(SACLoss, compiled, loop, guards, prior_pass=True)[0]
         for threads in (1, 2):
             torch.set_num_threads(threads)
-            timed = {**{name: update for name, (update, _) in updates.items()}, "pass": prior_pass}
+            timed = {**{name: update for name, (update, _) in updates.items()}, "SAC+pass": sac_and_pass}
             for fn in timed.values():  # warm-up (and compilation)
                 time_updates(fn, batch, 10)
             times = {name: [] for name in timed}
@@ -185,7 +184,7 @@ def main():
             print(
                 f"{mode:11s}{'loop' if loop else 'vmap':>8s}{threads:>8d}"
                 f"{med['SAC'] * 1e3:>9.2f}{med['CSAC'] * 1e3:>9.2f}{med['CSAC'] / med['SAC']:>10.3f}"
-                f"{med['pass'] * 1e3:>9.2f}{(med['SAC'] + med['pass']) / med['SAC']:>7.3f}"
+                f"{med['SAC+pass'] * 1e3:>10.2f}{med['SAC+pass'] / med['SAC']:>7.3f}"
                 f"{flops['SAC'] / 1e9:>8.3f}{flops['CSAC'] / 1e9:>9.3f}{flops['CSAC'] / flops['SAC']:>9.3f}"
                 f"{rate / 1e9:>13.1f}{bound['SAC'] / med['SAC']:>11.2f}"
                 f"{bound['CSAC'] / med['CSAC']:>11.2f}",
@@ -194,7 +193,7 @@ def main():
     print(f"medians over {args.repeats} repeats of {args.updates} updates; GF = GFLOP per update "
           "(forward + backward, FlopCounterMode); x/bound = (GF / matmul rate) / measured time;\n"
           "GF ratio = CSAC GF / SAC GF, the CSAC/SAC time ratio of two updates that both ran at the bound;\n"
-          "pass = the prior's no-grad forward over [s; s'] alone; floor = (SAC + pass) / SAC, CSAC/SAC if all else CSAC adds were free;\n"
+          "+pass = a SAC update that also runs the prior's no-grad forward over [s; s']; floor = (SAC + pass) / SAC, CSAC/SAC if all else CSAC adds were free;\n"
           "compiled+g = compiled with Dynamo's guards on nn.Module state kept (compile.module_guards=true)")
 
 

@@ -15,6 +15,7 @@ from torch import nn
 from torchrl.data import Bounded, Categorical, OneHot
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, TruncatedNormal
 from torchrl.objectives import HardUpdate, SACLoss, SoftUpdate, ValueEstimators
+from torchrl.objectives.sac import compute_rsample_log_prob
 
 import torchrl_csac.csac
 from torchrl_csac import CSACLoss
@@ -212,9 +213,10 @@ def test_forward_single_prior_pass_matches_the_terms_run_alone():
     assert "_prior_dist_params" not in batch.keys()  # the user's batch is not written to
 
 
-def test_direct_prior_pass_gives_the_same_normal_as_the_actors_own_distribution():
-    """The common actor layout runs pi_0's network on tensors; it must give the very loc/scale
-    that the actor's get_dist would, including a recipe-style actor (biased softplus, box bounds)."""
+def test_direct_policy_passes_give_the_same_distributions_as_get_dist():
+    """The common actor layout runs its network on tensors, for pi at s and s' and for pi_0 at
+    [s; s']: it must give the very loc/scale, samples and log-probs of the actor's own get_dist,
+    including for a recipe-style actor (biased softplus, box bounds)."""
     recipe_like = ProbabilisticActor(
         TensorDictModule(
             nn.Sequential(MLP(N_OBS, 2 * N_ACT, num_cells=[16], activation_class=nn.ReLU),
@@ -225,20 +227,24 @@ def test_direct_prior_pass_gives_the_same_normal_as_the_actors_own_distribution(
     )
     for actor in (make_actor(), recipe_like):
         loss = CSACLoss(actor, make_qvalue(), prior_update="manual")
-        assert loss._direct_prior is not None
+        direct = loss._direct_actor
+        assert direct is not None
         perturb_prior(loss)
         batch = make_batch(2, 5)
-        direct = loss._prior_loc_scale(batch)
-        loss._direct_prior = None
-        general = loss._prior_loc_scale(batch)
-        for got, expected in zip(direct, general):
-            assert torch.equal(got, expected)
+        results = []
+        for loss._direct_actor in (direct, None):
+            dist = loss._policy_dist(batch.clone(), loss.actor_network_params)
+            torch.manual_seed(0)
+            action, log_prob = compute_rsample_log_prob(dist)
+            results.append((*loss._prior_loc_scale(batch), type(dist), action, log_prob))
+        for got, expected in zip(*results):
+            assert got == expected if isinstance(got, type) else torch.equal(got, expected)
 
 
-def test_direct_prior_pass_is_skipped_when_the_distribution_transforms_its_loc():
+def test_direct_policy_passes_are_skipped_when_the_distribution_transforms_its_loc():
     actor = make_actor()
     actor.module[-1].distribution_kwargs["tanh_loc"] = True
-    assert CSACLoss(actor, make_qvalue())._direct_prior is None
+    assert CSACLoss(actor, make_qvalue())._direct_actor is None
 
 
 @pytest.mark.parametrize("prior_shape", [(6, 3), (1, 3)], ids=["same-shape", "broadcast-prior"])

@@ -10,7 +10,7 @@ import torch.distributions as D
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import dispatch, ProbabilisticTensorDictSequential, TensorDictModule
 from tensordict.utils import NestedKey, unravel_key
-from torch import Tensor
+from torch import nn, Tensor
 from torchrl._utils import is_compiling
 from torchrl.data.tensor_specs import Composite, TensorSpec
 from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -197,7 +197,7 @@ class CSACLoss(SACLoss):
             **kwargs,
         )
         device = self.log_alpha.device
-        self._direct_prior = _DirectPrior.find(self.actor_network) if self._stack_prior else None
+        self._direct_actor = _DirectActor.find(self.actor_network) if self._stack_prior else None
         self.prior_update = prior_update
         self.kl_estimator = kl_estimator
         self.prior_period = prior_period
@@ -256,6 +256,9 @@ class CSACLoss(SACLoss):
         self.prior_updates.add_(1)
 
     def _policy_dist(self, tensordict: TensorDictBase, params: TensorDictParams) -> D.Distribution:
+        direct = self._direct_actor
+        if direct is not None:
+            return direct.dist(*direct.loc_scale(params, [tensordict.get(k) for k in direct.in_keys]))
         with set_exploration_type(ExplorationType.RANDOM), params.to_module(
             self.actor_network, preserve_module_state=False
         ):
@@ -265,18 +268,11 @@ class CSACLoss(SACLoss):
         """π₀'s pre-squash Normal (loc, scale) over the states and next states stacked [s; s'],
         or ``None`` when π₀ is not a (squashed) Normal."""
         next_td = tensordict.get("next")
-        direct = self._direct_prior
+        direct = self._direct_actor
         with torch.no_grad():
-            if direct is not None:
-                # The common actor (one parameter network, then a Normal-family distribution with
-                # untransformed loc/scale): call the network on tensors and skip the TensorDict
-                # and distribution plumbing, most of this pass's cost besides the matmuls.
-                inputs = [torch.cat([tensordict.get(k), next_td.get(k)]) for k in direct.module.in_keys]
-                with self.prior_actor_network_params.get(direct.params_key).to_module(
-                    direct.module.module, preserve_module_state=False
-                ):
-                    outputs = dict(zip(direct.module.out_keys, direct.module.module(*inputs)))
-                return outputs[direct.loc_key], outputs[direct.scale_key]
+            if direct is not None:  # no distribution needed: the network's loc/scale are π₀'s Normal
+                inputs = [torch.cat([tensordict.get(k), next_td.get(k)]) for k in direct.in_keys]
+                return direct.loc_scale(self.prior_actor_network_params, inputs)
             keys = self.actor_network.in_keys
             states = torch.cat([tensordict.select(*keys, strict=False), next_td.select(*keys, strict=False)])
             prior = _pre_squash(self._policy_dist(states, self.prior_actor_network_params))
@@ -302,18 +298,19 @@ class CSACLoss(SACLoss):
         """Draw a reparameterised action from π(·|s); return it, its log-prob and KL(π‖π₀) at s."""
         dist = self._policy_dist(tensordict, self.actor_network_params)
         prior_loc = tensordict.get(_PRIOR_LOC, None)
-        if prior_loc is None:
-            with torch.no_grad():
-                prior = _pre_squash(self._policy_dist(
-                    tensordict.select(*self.actor_network.in_keys, strict=False),
-                    self.prior_actor_network_params,
-                ))
-        else:
-            prior = _normal_like(_pre_squash(dist), prior_loc, tensordict.get(_PRIOR_SCALE))
         if self.kl_estimator == "exact":
             action, log_prob = compute_rsample_log_prob(dist)
-            kl = _exact_kl(_pre_squash(dist), prior, batch_dims=log_prob.ndim)
-        elif isinstance(dist, D.TransformedDistribution):
+            if prior_loc is not None:  # π₀'s Normal, handed over by forward()
+                normal = _base_normal(_pre_squash(dist))
+                kl = _normal_kl(normal.loc, normal.scale, prior_loc, tensordict.get(_PRIOR_SCALE), log_prob.ndim)
+            else:
+                kl = _exact_kl(_pre_squash(dist), self._prior_dist(tensordict), batch_dims=log_prob.ndim)
+            return action, log_prob, kl
+        if prior_loc is None:
+            prior = self._prior_dist(tensordict)
+        else:
+            prior = _normal_like(_pre_squash(dist), prior_loc, tensordict.get(_PRIOR_SCALE))
+        if isinstance(dist, D.TransformedDistribution):
             # Score both policies on the pre-tanh sample: the Jacobians cancel and no atanh is needed.
             preimage = dist.base_dist.rsample()
             action = dist.transforms[0](preimage)
@@ -326,6 +323,12 @@ class CSACLoss(SACLoss):
             action, log_prob = compute_rsample_log_prob(dist)
             kl = log_prob - prior.log_prob(action)
         return action, log_prob, kl
+
+    @torch.no_grad()
+    def _prior_dist(self, tensordict: TensorDictBase) -> D.Distribution:
+        """π₀'s pre-squash distribution at the states of ``tensordict``, from its own pass."""
+        states = tensordict.select(*self.actor_network.in_keys, strict=False)
+        return _pre_squash(self._policy_dist(states, self.prior_actor_network_params))
 
     # ---------------------------------------------------------------- the loss terms
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[Tensor, dict[str, Tensor]]:
@@ -411,24 +414,31 @@ class CSACLoss(SACLoss):
 
 
 @dataclass(frozen=True)
-class _DirectPrior:
-    """Where π₀'s Normal parameters come from in the common actor layout:
-    ``ProbabilisticTensorDictSequential(TensorDictModule(net), <Normal-family distribution>)``."""
+class _DirectActor:
+    """The common actor layout, ``ProbabilisticTensorDictSequential(TensorDictModule(net), <Normal
+    family with untransformed loc/scale>)``, run on tensors: the network is called on the
+    observations and the distribution built from its loc/scale, as ``get_dist`` would build it.
+    That skips the TensorDict plumbing, which in eager mode costs as much as a small network's
+    matmuls, in each of CSAC's three policy passes (π at s and s', π₀ at [s; s'])."""
 
-    module: TensorDictModule  # the parameter network, whose loc/scale the distribution takes as is
+    net: nn.Module  # the parameter network, whose loc/scale the distribution takes as is
+    in_keys: list[NestedKey]  # its inputs, positional
+    out_keys: list[NestedKey]
     params_key: tuple[str, ...]  # its parameters inside the actor's parameter TensorDict
     loc_key: NestedKey
     scale_key: NestedKey
+    dist_module: nn.Module  # the distribution's module: its class and (live) keyword arguments
 
     @classmethod
-    def find(cls, actor_network) -> _DirectPrior | None:
+    def find(cls, actor_network) -> _DirectActor | None:
         modules = list(getattr(actor_network, "module", ()))
         if not isinstance(actor_network, ProbabilisticTensorDictSequential) or len(modules) != 2:
             return None
         net, dist = modules
-        kwargs = dict(getattr(dist, "distribution_kwargs", None) or {})
+        kwargs = getattr(dist, "distribution_kwargs", None)
         if (
             type(net) is not TensorDictModule
+            or not isinstance(kwargs, dict)
             or getattr(net, "_kwargs", None) is not None  # in_keys given as a dict: keyword inputs
             or net.method is not None
             or net.method_kwargs
@@ -440,7 +450,16 @@ class _DirectPrior:
         if set(inputs) != {"loc", "scale"} or not all(key in net.out_keys for key in inputs.values()):
             return None
         name = next(name for name, module in actor_network.named_modules() if module is net)
-        return cls(net, (*name.split("."), "module"), inputs["loc"], inputs["scale"])
+        return cls(net.module, list(net.in_keys), list(net.out_keys), (*name.split("."), "module"),
+                   inputs["loc"], inputs["scale"], dist)
+
+    def loc_scale(self, params: TensorDictParams, inputs: list[Tensor]) -> tuple[Tensor, Tensor]:
+        with params.get(self.params_key).to_module(self.net, preserve_module_state=False):
+            outputs = dict(zip(self.out_keys, self.net(*inputs)))
+        return outputs[self.loc_key], outputs[self.scale_key]
+
+    def dist(self, loc: Tensor, scale: Tensor) -> D.Distribution:
+        return self.dist_module.distribution_class(loc=loc, scale=scale, **self.dist_module.distribution_kwargs)
 
 
 def _pre_squash(dist: D.Distribution) -> D.Distribution:
@@ -456,13 +475,33 @@ def _normal_like(template: D.Distribution, loc: Tensor, scale: Tensor) -> D.Dist
     return normal
 
 
+def _base_normal(dist: D.Distribution) -> D.Distribution:
+    return dist.base_dist if isinstance(dist, D.Independent) else dist
+
+
 def _exact_kl(dist: D.Distribution, prior: D.Distribution, batch_dims: int) -> Tensor:
     """KL(π‖π₀) per state: summed over the action dims, whether π is Normal or Independent(Normal)."""
-    normal, prior_normal = (d.base_dist if isinstance(d, D.Independent) else d for d in (dist, prior))
+    normal, prior_normal = _base_normal(dist), _base_normal(prior)
     if type(normal) is D.Normal and type(prior_normal) is D.Normal:
-        return _NormalKL.apply(normal.loc, normal.scale, prior_normal.loc, prior_normal.scale, batch_dims)
+        return _normal_kl(normal.loc, normal.scale, prior_normal.loc, prior_normal.scale, batch_dims)
     kl = D.kl_divergence(dist, prior)
     return _sum_rightmost(kl, kl.ndim - batch_dims)
+
+
+def _normal_kl(loc: Tensor, scale: Tensor, prior_loc: Tensor, prior_scale: Tensor, batch_dims: int) -> Tensor:
+    """KL between two Normals given by their parameters, summed over the dims after ``batch_dims``."""
+    if torch.is_grad_enabled() and any(t.requires_grad for t in (loc, scale, prior_loc, prior_scale)):
+        return _NormalKL.apply(loc, scale, prior_loc, prior_scale, batch_dims)
+    kl = _normal_kl_terms(loc, scale, prior_loc, prior_scale)[0]
+    return _sum_rightmost(kl, kl.ndim - batch_dims)
+
+
+def _normal_kl_terms(loc, scale, prior_loc, prior_scale) -> tuple[Tensor, Tensor, Tensor]:
+    """The elementwise KL, and σ/σ₀ and (μ − μ₀)/σ₀, which its gradient reuses."""
+    ratio = scale / prior_scale
+    z = (loc - prior_loc) / prior_scale
+    var_ratio = ratio.pow(2)
+    return 0.5 * (var_ratio + z.pow(2) - 1 - var_ratio.log()), ratio, z  # torch.distributions' formula
 
 
 class _NormalKL(torch.autograd.Function):
@@ -476,10 +515,7 @@ class _NormalKL(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, loc, scale, prior_loc, prior_scale, batch_dims):
-        ratio = scale / prior_scale
-        z = (loc - prior_loc) / prior_scale
-        var_ratio = ratio.pow(2)
-        kl = 0.5 * (var_ratio + z.pow(2) - 1 - var_ratio.log())  # torch.distributions' formula
+        kl, ratio, z = _normal_kl_terms(loc, scale, prior_loc, prior_scale)
         ctx.save_for_backward(ratio, z, prior_scale)
         ctx.shapes = (loc.shape, scale.shape, prior_loc.shape, prior_scale.shape)
         return _sum_rightmost(kl, kl.ndim - batch_dims)
