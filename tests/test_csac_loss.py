@@ -12,6 +12,7 @@ import torch.distributions as D
 from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
+from torch.utils._python_dispatch import TorchDispatchMode
 from torchrl.data import Bounded, Categorical, OneHot
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, TruncatedNormal
 from torchrl.objectives import HardUpdate, SACLoss, SoftUpdate, ValueEstimators
@@ -354,6 +355,33 @@ def test_hard_schedule_copies_the_actor_only_every_period_updates():
     # update 0 copies an identical actor (no change); updates 3 and 6 copy the trained actor.
     assert copied == [False, False, False, True, False, False, True]
     assert loss.prior_updates == 7
+
+
+class _HostReads(TorchDispatchMode):
+    """Counts the reads of a tensor value back to the host (``.item()`` and the like): each is
+    a device sync on an accelerator."""
+
+    def __init__(self):
+        super().__init__()
+        self.count = 0
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        self.count += func is torch.ops.aten._local_scalar_dense.default
+        return func(*args, **(kwargs or {}))
+
+
+@pytest.mark.parametrize("prior_update", ["soft", "hard", "step"])
+def test_forward_reads_no_more_values_back_to_the_host_than_sacloss(prior_update):
+    """The prior's update and the KL add no host read to SACLoss's (TanhNormal's own remain)."""
+    counts = {}
+    for name, loss in (("sac", SACLoss(make_actor(), make_qvalue())), ("csac", make_loss(prior_update=prior_update))):
+        loss.make_value_estimator(gamma=0.9)
+        batch = make_batch(4)
+        loss(batch.clone())  # lazy buffers (SACLoss's target entropy) are created at the first call
+        with _HostReads() as reads:
+            loss(batch.clone())
+        counts[name] = reads.count
+    assert counts["csac"] <= counts["sac"], counts
 
 
 def test_manual_schedule_moves_the_prior_only_when_update_prior_is_called():

@@ -240,7 +240,14 @@ class CSACLoss(SACLoss):
         ``weight=1`` (the default) copies the actor. This is the whole update for
         ``prior_update="manual"``; the other schedules call it from ``forward``.
         """
-        self.prior_actor_network_params.lerp_(self.actor_network_params.data, weight)
+        prior, actor = self.prior_actor_network_params, self.actor_network_params.data
+        if not isinstance(weight, Tensor):
+            prior.lerp_(actor, weight)
+            return
+        # A tensor weight goes in as a list of tensors: TensorDict.lerp_ would read it back as a
+        # Python number, a host-device sync at every update on an accelerator.
+        keys = list(prior.keys(include_nested=True, leaves_only=True))
+        torch._foreach_lerp_([prior.get(k) for k in keys], [actor.get(k) for k in keys], [weight] * len(keys))
 
     def _advance_prior(self) -> None:
         if self.prior_update == "manual" or not torch.is_grad_enabled():
