@@ -240,7 +240,7 @@ class CSACLoss(SACLoss):
         ``weight=1`` (the default) copies the actor. This is the whole update for
         ``prior_update="manual"``; the other schedules call it from ``forward``.
         """
-        prior, actor = self.prior_actor_network_params, self.actor_network_params.data
+        prior, actor = self.prior_actor_network_params, self.actor_network_params  # read under no_grad
         if not isinstance(weight, Tensor):
             prior.lerp_(actor, weight)
             return
