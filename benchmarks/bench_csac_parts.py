@@ -2,8 +2,8 @@
 
 Same update as ``bench_loss.py`` (HalfCheetah sizes, the recipe's networks, batch 256, two vmapped
 critics, fused Adam, SoftUpdate), eager. Each row removes one more of what CSAC adds to SAC, so
-the drop from the row above is that part's cost *inside* the update (which differs from its cost
-alone: ``bench_loss.py``'s ``pass ms`` times the prior's pass alone):
+the drop from the row above is that part's cost *inside* the update (which exceeds its cost
+alone; ``bench_loss.py``'s ``+pass ms`` column times the prior's pass inside a SAC update):
 
 * ``- prior pass``: π₀'s loc/scale over [s; s'] computed once and reused (the pass's cost);
 * ``- prior update``: π₀ is not moved towards the actor (the soft schedule's lerp);

@@ -166,6 +166,9 @@ def main():
     if not args.no_compile:
         configs += [("compiled", True, False, False), ("compiled+g", True, False, True)]
     for mode, compiled, loop, guards in configs:
+        # Every update's step shares one code object: with module guards kept, each is a separate
+        # cache entry, and the rows together would pass Dynamo's recompile limit.
+        torch._dynamo.reset()
         updates = {name: make_update(cls, compiled, loop, guards) for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss))}
         flops = {name: update_flops(step, batch) for name, (_, step) in updates.items()}
         sac_and_pass = make_update(SACLoss, compiled, loop, guards, prior_pass=True)[0]
