@@ -283,7 +283,7 @@ class CSACLoss(SACLoss):
             keys = self.actor_network.in_keys
             states = torch.cat([tensordict.select(*keys, strict=False), next_td.select(*keys, strict=False)])
             prior = _pre_squash(self._policy_dist(states, self.prior_actor_network_params))
-        normal = prior.base_dist if isinstance(prior, D.Independent) else prior
+        normal = _base_normal(prior)
         return (normal.loc, normal.scale) if type(normal) is D.Normal else None
 
     def _attach_prior(self, tensordict: TensorDictBase) -> TensorDictBase:
