@@ -10,7 +10,7 @@ import pytest
 import torch
 import torch.distributions as D
 from tensordict import TensorDict
-from tensordict.nn import NormalParamExtractor, TensorDictModule
+from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
 from torch.utils._python_dispatch import TorchDispatchMode
 from torchrl.data import Bounded, Categorical, OneHot
@@ -88,11 +88,12 @@ def test_sum_of_loss_terms_backpropagates_into_every_trained_parameter():
 # ----------------------------------------------------------------------------- SAC parity
 @pytest.mark.parametrize("kl_estimator", ["exact", "sample"])
 @pytest.mark.parametrize("num_qvalue_nets", [1, 2])
-def test_beta_zero_reproduces_sacloss_outputs_and_gradients_exactly(kl_estimator, num_qvalue_nets):
+@pytest.mark.parametrize("deactivate_vmap", [False, True], ids=["vmap", "loop"])
+def test_beta_zero_reproduces_sacloss_outputs_and_gradients_exactly(kl_estimator, num_qvalue_nets, deactivate_vmap):
     actor, qvalue = make_actor(), make_qvalue()
-    sac = SACLoss(actor, qvalue, num_qvalue_nets=num_qvalue_nets, loss_function="l2")
-    csac = CSACLoss(actor, qvalue, beta=0.0, num_qvalue_nets=num_qvalue_nets, loss_function="l2",
-                    kl_estimator=kl_estimator)
+    common = {"num_qvalue_nets": num_qvalue_nets, "loss_function": "l2", "deactivate_vmap": deactivate_vmap}
+    sac = SACLoss(actor, qvalue, **common)
+    csac = CSACLoss(actor, qvalue, beta=0.0, kl_estimator=kl_estimator, **common)
     # Both share the actor's parameters; the critic ensembles are drawn afresh per loss: align them.
     csac.qvalue_network_params.data.copy_(sac.qvalue_network_params.data)
     csac.target_qvalue_network_params.data.copy_(sac.target_qvalue_network_params.data)
@@ -240,6 +241,36 @@ def test_direct_policy_passes_give_the_same_distributions_as_get_dist():
             results.append((*loss._prior_loc_scale(batch), type(dist), action, log_prob))
         for got, expected in zip(*results):
             assert got == expected if isinstance(got, type) else torch.equal(got, expected)
+
+
+@pytest.mark.parametrize("deactivate_vmap", [False, True], ids=["vmap", "loop"])
+def test_direct_critic_passes_give_the_same_values_and_gradients_as_the_tensordict_path(deactivate_vmap):
+    """A plain critic module runs on tensors in all three critic passes; the outputs and every
+    parameter's gradient must be those of TorchRL's TensorDict vmap path, on a [B, T] batch."""
+    loss = make_loss(deactivate_vmap=deactivate_vmap, prior_update="manual")
+    direct = loss._direct_critic
+    assert direct is not None and direct.loop is deactivate_vmap
+    perturb_prior(loss)
+    batch = make_batch(2, 5)
+    results = []
+    for loss._direct_critic in (direct, None):
+        out = run_with_seed(loss, batch)
+        results.append((out, {key: grads_of(out[key], list(loss.parameters())) for key in LOSS_KEYS}))
+    (out, grads), (out_td, grads_td) = results
+    for key in out.keys():
+        torch.testing.assert_close(out[key], out_td[key], rtol=0, atol=0)
+    for key in LOSS_KEYS:
+        for g, g_td in zip(grads[key], grads_td[key]):
+            torch.testing.assert_close(g, g_td, rtol=0, atol=0)
+
+
+def test_direct_critic_passes_are_skipped_for_a_critic_that_is_not_one_plain_module():
+    qvalue = make_qvalue()
+    sequential = TensorDictSequential(qvalue)
+    loss = CSACLoss(make_actor(), sequential)
+    assert loss._direct_critic is None
+    loss.make_value_estimator(gamma=0.9)
+    assert torch.isfinite(loss(make_batch(8))["loss_qvalue"])
 
 
 def test_direct_policy_passes_are_skipped_when_the_distribution_transforms_its_loc():

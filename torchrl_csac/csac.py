@@ -14,8 +14,10 @@ from torch import nn, Tensor
 from torchrl._utils import is_compiling
 from torchrl.data.tensor_specs import Composite, TensorSpec
 from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ValueOperator
 from torchrl.modules.distributions import IndependentNormal, TanhNormal
 from torchrl.objectives.sac import compute_rsample_log_prob, SACLoss
+from torchrl.objectives.utils import distance_loss
 
 PRIOR_UPDATES = ("soft", "hard", "step", "manual")
 KL_ESTIMATORS = ("exact", "sample")
@@ -337,14 +339,29 @@ class CSACLoss(SACLoss):
         states = tensordict.select(*self.actor_network.in_keys, strict=False)
         return _pre_squash(self._policy_dist(states, self.prior_actor_network_params))
 
+    # ---------------------------------------------------------------- the critics
+    def _make_vmap(self) -> None:
+        super()._make_vmap()
+        self._direct_critic = _DirectCritic.find(self.qvalue_network, self.vmap_randomness, self.deactivate_vmap)
+
+    def _q_values(self, tensordict: TensorDictBase, params: TensorDictParams, action: Tensor | None = None) -> Tensor:
+        """Every critic's value, stacked on a leading dim, at the states of ``tensordict`` and
+        ``action`` (the batch's own when ``None``)."""
+        action_key = unravel_key(self.tensor_keys.action)
+        direct = self._direct_critic
+        if direct is not None:
+            inputs = [action if action is not None and key == action_key else tensordict.get(key) for key in direct.in_keys]
+            return direct.values(params, inputs, unravel_key(self.tensor_keys.state_action_value))
+        td_q = tensordict.select(*self.qvalue_network.in_keys, strict=False)
+        if action is not None:
+            td_q.set(action_key, action)
+        return self._vmap_qnetworkN0(td_q, params).get(self.tensor_keys.state_action_value)
+
     # ---------------------------------------------------------------- the loss terms
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[Tensor, dict[str, Tensor]]:
         """``α log π(a|s) − min_i Q_i(s, a) + β KL(π‖π₀)`` at ``a ~ π(·|s)``, critics detached."""
         action, log_prob, kl = self._sample_with_kl(tensordict)
-        td_q = tensordict.select(*self.qvalue_network.in_keys, strict=False)
-        td_q.set(self.tensor_keys.action, action)
-        td_q = self._vmap_qnetworkN0(td_q, self._cached_detached_qvalue_params)
-        min_q = td_q.get(self.tensor_keys.state_action_value).min(0)[0].squeeze(-1)
+        min_q = self._q_values(tensordict, self._cached_detached_qvalue_params, action).min(0)[0].squeeze(-1)
         loss = self._alpha * log_prob - min_q + self._beta * kl
         loss = self._reduce_loss(
             loss, tensordict=tensordict, weights=self._maybe_get_priority_weight(tensordict)
@@ -355,12 +372,9 @@ class CSACLoss(SACLoss):
         """The soft, KL-regularised TD target ``y``, built by the loss's value estimator."""
         tensordict = tensordict.clone(False)
         with torch.no_grad():
-            next_td = tensordict.get("next").copy()
+            next_td = tensordict.get("next")
             next_action, next_log_prob, next_kl = self._sample_with_kl(next_td)
-            next_td.set(self.tensor_keys.action, next_action)
-            next_q = self._vmap_qnetworkN0(next_td, self.target_qvalue_network_params).get(
-                self.tensor_keys.state_action_value
-            )
+            next_q = self._q_values(next_td, self.target_qvalue_network_params, next_action)
             # log-prob and KL are per state; the critics' output keeps a trailing value dim.
             trailing = (1,) * (next_q.ndim - 1 - next_log_prob.ndim)
             soft_q = next_q - self._alpha * next_log_prob.reshape(next_log_prob.shape + trailing)
@@ -370,7 +384,11 @@ class CSACLoss(SACLoss):
 
     def qvalue_loss(self, tensordict: TensorDictBase) -> tuple[Tensor, dict[str, Tensor]]:
         """Regression of every critic on the KL-regularised target; metadata holds ``td_error``."""
-        return self.qvalue_v2_loss(tensordict)
+        target = self._compute_target_v2(tensordict)
+        value = self._q_values(tensordict, self.qvalue_network_params).squeeze(-1)
+        loss = distance_loss(value, target.expand_as(value), loss_function=self.loss_function).sum(0)
+        loss = self._reduce_loss(loss, tensordict=tensordict, weights=self._maybe_get_priority_weight(tensordict))
+        return loss, {"td_error": (value - target).abs().detach().max(0)[0]}
 
     def beta_loss(
         self, kl: Tensor, tensordict: TensorDictBase | None = None
@@ -444,11 +462,8 @@ class _DirectActor:
         net, dist = modules
         kwargs = getattr(dist, "distribution_kwargs", None)
         if (
-            type(net) is not TensorDictModule
+            not _calls_its_module_on_positional_inputs(net)
             or not isinstance(kwargs, dict)
-            or getattr(net, "_kwargs", None) is not None  # in_keys given as a dict: keyword inputs
-            or net.method is not None
-            or net.method_kwargs
             or getattr(dist, "distribution_class", None) not in _CLOSED_FORM_KL  # exact classes, no subclasses
             or kwargs.get("tanh_loc", False)
         ):
@@ -467,6 +482,52 @@ class _DirectActor:
 
     def dist(self, loc: Tensor, scale: Tensor) -> D.Distribution:
         return self.dist_module.distribution_class(loc=loc, scale=scale, **self.dist_module.distribution_kwargs)
+
+
+@dataclass(frozen=True)
+class _DirectCritic:
+    """A critic that is one plain ``TensorDictModule`` (a ``ValueOperator``, typically), run on its
+    input tensors with the stacked critic parameters: through ``torch.vmap``, or a loop over the
+    critics with ``deactivate_vmap``. That skips the TensorDict select, stack and read of each of
+    CSAC's three critic passes (the critic loss, the actor loss and the target)."""
+
+    net: nn.Module
+    in_keys: tuple[NestedKey, ...]  # unravelled, positional
+    out_key: NestedKey
+    randomness: str
+    loop: bool
+
+    @classmethod
+    def find(cls, qvalue_network, randomness: str, loop: bool) -> _DirectCritic | None:
+        if not _calls_its_module_on_positional_inputs(qvalue_network) or len(qvalue_network.out_keys) != 1:
+            return None
+        return cls(qvalue_network.module, tuple(map(unravel_key, qvalue_network.in_keys)),
+                   unravel_key(qvalue_network.out_keys[0]), randomness, loop)
+
+    def values(self, params: TensorDictParams, inputs: list[Tensor], out_key: NestedKey) -> Tensor:
+        if out_key != self.out_key:
+            raise KeyError(f"The critic writes {self.out_key}, not the loss's state_action_value key {out_key}.")
+        params = params.get("module")
+        if self.loop:
+            return torch.stack([self._value(p, *inputs) for p in params.unbind(0)])
+        in_dims = (0, *(None,) * len(inputs))
+        return torch.vmap(self._value, in_dims, randomness=self.randomness)(params, *inputs)
+
+    def _value(self, params: TensorDictBase, *inputs: Tensor) -> Tensor:
+        with params.to_module(self.net, preserve_module_state=False):
+            value = self.net(*inputs)
+        return value[0] if isinstance(value, tuple) else value
+
+
+def _calls_its_module_on_positional_inputs(module: nn.Module) -> bool:
+    """Whether ``module`` is a plain TensorDictModule whose forward calls its ``module`` on its
+    in_keys' tensors, positionally, and writes the outputs to its out_keys."""
+    return (
+        type(module) in (TensorDictModule, ValueOperator)  # no subclass with its own forward
+        and getattr(module, "_kwargs", None) is None  # in_keys given as a dict: keyword inputs
+        and module.method is None
+        and not module.method_kwargs
+    )
 
 
 def _pre_squash(dist: D.Distribution) -> D.Distribution:
