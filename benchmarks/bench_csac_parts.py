@@ -1,7 +1,7 @@
 """Where CSAC's extra time goes in an eager update: CSACLoss with its additions removed one by one.
 
-Same update as ``bench_loss.py`` (HalfCheetah sizes, the recipe's networks, batch 256, two vmapped
-critics, fused Adam, SoftUpdate), eager. Each row removes one more of what CSAC adds to SAC, so
+Same update as ``bench_loss.py`` (HalfCheetah sizes, the recipe's networks, batch 256, two critics,
+vmapped or, with ``--loop-critics``, looped over; fused Adam, SoftUpdate), eager. Each row removes one more of what CSAC adds to SAC, so
 the drop from the row above is that part's cost *inside* the update (which exceeds its cost
 alone; ``bench_loss.py``'s ``+pass ms`` column times the prior's pass inside a SAC update):
 
@@ -11,11 +11,12 @@ alone; ``bench_loss.py``'s ``+pass ms`` column times the prior's pass inside a S
 * ``- key check``: the start-up check of the input keys is skipped;
 * ``- hand-off``: π₀'s loc/scale are not put into the batch copy the terms read.
 
-The last row does what SAC does plus CSAC's forward structure; SACLoss is timed in the same rounds.
+The last row does what SAC does plus CSAC's forward structure, with CSAC's own policy and critic
+passes run on tensors (``_DirectActor``, ``_DirectCritic``); SACLoss is timed in the same rounds.
 Rows are interleaved, medians over repeats. The removals are for measurement only (they change
 what the loss computes).
 
-    python benchmarks/bench_csac_parts.py [--repeats 25] [--updates 30]
+    python benchmarks/bench_csac_parts.py [--repeats 25] [--updates 30] [--loop-critics]
 """
 from __future__ import annotations
 
@@ -76,13 +77,15 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=25)
     parser.add_argument("--updates", type=int, default=30)
+    parser.add_argument("--loop-critics", action="store_true", help="deactivate_vmap=True, the recipe's eager default")
     args = parser.parse_args()
     batch = make_batch()
-    print(f"torch {torch.__version__}; eager, vmapped critics, batch 256, 2x256 MLPs, HalfCheetah sizes; "
+    critics = "looped-over" if args.loop_critics else "vmapped"
+    print(f"torch {torch.__version__}; eager, {critics} critics, batch 256, 2x256 MLPs, HalfCheetah sizes; "
           f"medians over {args.repeats} interleaved repeats of {args.updates} updates")
     for threads in (1, 2):
         torch.set_num_threads(threads)
-        updates = {name: make_update(cls, compiled=False)[0] for name, cls in ROWS.items()}
+        updates = {name: make_update(cls, compiled=False, loop_critics=args.loop_critics)[0] for name, cls in ROWS.items()}
         for update in updates.values():
             time_updates(update, batch, 10)
         times = {name: [] for name in updates}
