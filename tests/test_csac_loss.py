@@ -273,6 +273,13 @@ def test_direct_critic_passes_are_skipped_for_a_critic_that_is_not_one_plain_mod
     assert torch.isfinite(loss(make_batch(8))["loss_qvalue"])
 
 
+def test_a_state_action_value_key_the_critic_does_not_write_raises_keyerror_naming_both():
+    loss = make_loss()
+    loss.set_keys(state_action_value="q_other")
+    with pytest.raises(KeyError, match="state_action_value.*q_other"):
+        loss(make_batch(8))
+
+
 def test_direct_policy_passes_are_skipped_when_the_distribution_transforms_its_loc():
     actor = make_actor()
     actor.module[-1].distribution_kwargs["tanh_loc"] = True
