@@ -351,7 +351,9 @@ class CSACLoss(SACLoss):
         action_key = unravel_key(self.tensor_keys.action)
         direct = self._direct_critic
         if direct is not None:
-            inputs = [action if action is not None and key == action_key else tensordict.get(key) for key in direct.in_keys]
+            inputs = [
+                action if action is not None and key == action_key else tensordict.get(key) for key in direct.in_keys
+            ]
             return direct.values(params, inputs, unravel_key(self.tensor_keys.state_action_value))
         td_q = tensordict.select(*self.qvalue_network.in_keys, strict=False)
         if action is not None:
