@@ -1,9 +1,10 @@
 """Where CSAC's extra time goes in an eager update: CSACLoss with its additions removed one by one.
 
 Same update as ``bench_loss.py`` (HalfCheetah sizes, the recipe's networks, batch 256, two critics,
-vmapped or, with ``--loop-critics``, looped over; fused Adam, SoftUpdate), eager. Each row removes one more of what CSAC adds to SAC, so
-the drop from the row above is that part's cost *inside* the update (which exceeds its cost
-alone; ``bench_loss.py``'s ``+pass ms`` column times the prior's pass inside a SAC update):
+vmapped or, with ``--loop-critics``, looped over; fused Adam, SoftUpdate), eager. Each row removes
+one more of what CSAC adds to SAC, so the drop from the row above is that part's cost *inside* the
+update (which exceeds its cost alone; ``bench_loss.py``'s ``+pass ms`` column times the prior's
+pass inside a SAC update):
 
 * ``- prior pass``: π₀'s loc/scale over [s; s'] computed once and reused (the pass's cost);
 * ``- prior update``: π₀ is not moved towards the actor (the soft schedule's lerp);
