@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import doctest
 import math
 
@@ -14,12 +15,13 @@ from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequ
 from torch import nn
 from torch.utils._python_dispatch import TorchDispatchMode
 from torchrl.data import Bounded, Categorical, OneHot
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, TruncatedNormal
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, TruncatedNormal, ValueOperator
 from torchrl.objectives import HardUpdate, SACLoss, SoftUpdate, ValueEstimators
 from torchrl.objectives.sac import compute_rsample_log_prob
 
 import torchrl_csac.csac
 from torchrl_csac import CSACLoss
+from torchrl_csac.models import OpaqueReLU
 
 from loss_builders import make_actor, make_batch, make_qvalue, N_ACT, N_OBS
 
@@ -262,6 +264,43 @@ def test_direct_critic_passes_give_the_same_values_and_gradients_as_the_tensordi
     for key in LOSS_KEYS:
         for g, g_td in zip(grads[key], grads_td[key]):
             torch.testing.assert_close(g, g_td, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("activation", [nn.ReLU, nn.Tanh, OpaqueReLU])
+@pytest.mark.parametrize("num_critics, batch, n_obs, n_act, cells", [
+    (2, (256,), 17, 6, [256, 256]),  # the recipe's HalfCheetah sizes
+    (5, (4, 5), N_OBS, N_ACT, [16]),
+    (1, (7,), N_OBS, N_ACT, [16, 8]),
+])
+def test_stacked_mlp_critic_pass_is_bit_identical_to_torch_vmap(activation, num_critics, batch, n_obs, n_act, cells):
+    """The batched-matmul pass over a plain MLP critic must give torch.vmap's values and
+    gradients (parameters and action) exactly."""
+    qvalue = ValueOperator(MLP(n_obs + n_act, 1, num_cells=cells, activation_class=activation),
+                           in_keys=["observation", "action"])
+    loss = CSACLoss(make_actor(n_obs, n_act), qvalue, num_qvalue_nets=num_critics)
+    stacked = loss._direct_critic
+    assert stacked is not None and stacked.layers is not None and not stacked.loop
+    params = loss.qvalue_network_params
+    inputs = [torch.randn(*batch, n_obs), torch.randn(*batch, n_act, requires_grad=True)]
+    results = []
+    for direct in (stacked, dataclasses.replace(stacked, layers=None)):
+        value = direct.values(params, inputs, "state_action_value")
+        weights = torch.randn(value.shape, generator=torch.Generator().manual_seed(0))
+        results.append((value, torch.autograd.grad((value * weights).sum(), [inputs[1], *params.values(True, True)])))
+    (value, grads), (value_vmap, grads_vmap) = results
+    assert value.shape == (num_critics, *batch, 1)
+    torch.testing.assert_close(value, value_vmap, rtol=0, atol=0)
+    for g, g_vmap in zip(grads, grads_vmap):
+        torch.testing.assert_close(g, g_vmap, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("extra", [{"dropout": 0.1}, {"norm_class": nn.LayerNorm, "norm_kwargs": {"normalized_shape": 16}}])
+def test_stacked_mlp_pass_is_skipped_for_an_mlp_with_other_layers(extra):
+    qvalue = ValueOperator(MLP(N_OBS + N_ACT, 1, num_cells=[16], **extra), in_keys=["observation", "action"])
+    loss = CSACLoss(make_actor(), qvalue)
+    assert loss._direct_critic is not None and loss._direct_critic.layers is None
+    loss.make_value_estimator(gamma=0.9)
+    assert torch.isfinite(loss(make_batch(8))["loss_qvalue"])
 
 
 def test_direct_critic_passes_are_skipped_for_a_critic_that_is_not_one_plain_module():

@@ -14,10 +14,12 @@ from torch import nn, Tensor
 from torchrl._utils import is_compiling
 from torchrl.data.tensor_specs import Composite, TensorSpec
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.modules import ValueOperator
+from torchrl.modules import MLP, ValueOperator
 from torchrl.modules.distributions import IndependentNormal, TanhNormal
 from torchrl.objectives.sac import compute_rsample_log_prob, SACLoss
 from torchrl.objectives.utils import distance_loss
+
+from torchrl_csac.models import OpaqueReLU
 
 PRIOR_UPDATES = ("soft", "hard", "step", "manual")
 KL_ESTIMATORS = ("exact", "sample")
@@ -492,20 +494,28 @@ class _DirectCritic:
     """A critic that is one plain ``TensorDictModule`` (a ``ValueOperator``, typically), run on its
     input tensors with the stacked critic parameters: through ``torch.vmap``, or a loop over the
     critics with ``deactivate_vmap``. That skips the TensorDict select, stack and read of each of
-    CSAC's three critic passes (the critic loss, the actor loss and the target)."""
+    CSAC's three critic passes (the critic loss, the actor loss and the target).
+
+    When the critic's network is a plain MLP (``nn.Linear`` layers and elementwise activations),
+    the vmapped pass is written out as batched matmuls over the stacked weights instead: the same
+    kernels ``torch.vmap`` dispatches to, bit for bit, without its per-operation batching layer,
+    which in eager mode costs about a third of each pass on a CPU. Under ``torch.compile`` the
+    vmapped pass is kept: Dynamo removes that layer itself, and its lowering runs faster."""
 
     net: nn.Module
     in_keys: tuple[NestedKey, ...]  # unravelled, positional
     out_key: NestedKey
     randomness: str
     loop: bool
+    layers: tuple[tuple[str | None, nn.Module], ...] | None  # (parameter key or None, module) of a plain MLP
 
     @classmethod
     def find(cls, qvalue_network, randomness: str, loop: bool) -> _DirectCritic | None:
         if not _calls_its_module_on_positional_inputs(qvalue_network) or len(qvalue_network.out_keys) != 1:
             return None
-        return cls(qvalue_network.module, tuple(map(unravel_key, qvalue_network.in_keys)),
-                   unravel_key(qvalue_network.out_keys[0]), randomness, loop)
+        net = qvalue_network.module
+        return cls(net, tuple(map(unravel_key, qvalue_network.in_keys)), unravel_key(qvalue_network.out_keys[0]),
+                   randomness, loop, _plain_mlp_layers(net, len(qvalue_network.in_keys)))
 
     def values(self, params: TensorDictParams, inputs: list[Tensor], out_key: NestedKey) -> Tensor:
         if out_key != self.out_key:
@@ -513,6 +523,8 @@ class _DirectCritic:
         params = params.get("module")
         if self.loop:
             return torch.stack([self._value(p, *inputs) for p in params.unbind(0)])
+        if self.layers is not None and not is_compiling():  # compiled, Dynamo's own vmap lowering is faster
+            return self._stacked_mlp(params, inputs)
         in_dims = (0, *(None,) * len(inputs))
         return torch.vmap(self._value, in_dims, randomness=self.randomness)(params, *inputs)
 
@@ -520,6 +532,46 @@ class _DirectCritic:
         with params.to_module(self.net, preserve_module_state=False):
             value = self.net(*inputs)
         return value[0] if isinstance(value, tuple) else value
+
+    def _stacked_mlp(self, params: TensorDictBase, inputs: list[Tensor]) -> Tensor:
+        x = inputs[0] if len(inputs) == 1 else torch.cat(inputs, -1)  # as torchrl's MLP joins its inputs
+        batch_shape = x.shape[:-1]
+        h = x.reshape(-1, x.shape[-1])  # [batch, features], shared by every critic until the first layer
+        for key, module in self.layers:
+            if key is None:  # an elementwise activation
+                h = module(h)
+                continue
+            weight, bias = params.get((key, "weight")).mT, params.get((key, "bias"), None)
+            if h.ndim == 2:  # [critics, batch, out] from the shared input
+                h = torch.matmul(h, weight) if bias is None else torch.matmul(h, weight) + bias.unsqueeze(-2)
+            else:
+                h = torch.bmm(h, weight) if bias is None else torch.baddbmm(bias.unsqueeze(-2), h, weight)
+        return h.reshape(h.shape[0], *batch_shape, h.shape[-1])
+
+
+# Parameter-free activations that act on each element alone, so that a stack of critics' hidden
+# states can go through them at once.
+_ELEMENTWISE = (nn.ReLU, nn.Tanh, nn.ELU, nn.LeakyReLU, nn.GELU, nn.SiLU, nn.Sigmoid, nn.Softplus, nn.Mish,
+                nn.Identity, OpaqueReLU)
+
+
+def _plain_mlp_layers(net: nn.Module, num_inputs: int) -> tuple[tuple[str | None, nn.Module], ...] | None:
+    """The layers of ``net`` if it is an ``nn.Sequential`` (or torchrl ``MLP`` with its plain
+    output shape) of ``nn.Linear`` layers and elementwise activations, else ``None``."""
+    if type(net) is MLP:
+        if net._reshape_out:
+            return None
+    elif type(net) is not nn.Sequential or num_inputs != 1:  # a Sequential takes one input
+        return None
+    layers = []
+    for name, module in net.named_children():
+        if type(module) is nn.Linear:
+            layers.append((name, module))
+        elif type(module) in _ELEMENTWISE:
+            layers.append((None, module))
+        else:
+            return None
+    return tuple(layers) if any(key is not None for key, _ in layers) else None
 
 
 def _calls_its_module_on_positional_inputs(module: nn.Module) -> bool:
