@@ -61,7 +61,8 @@ class CSACLoss(SACLoss):
             :class:`~torchrl.modules.TanhNormal` distribution.
         qvalue_network (TensorDictModule or list of TensorDictModule): the Q(s, a) network. One
             module is copied ``num_qvalue_nets`` times with fresh weights and run through ``vmap``
-            (a loop with ``deactivate_vmap=True``, faster on a CPU in eager mode).
+            (batched matmuls in eager mode for a plain MLP critic), or a loop with
+            ``deactivate_vmap=True``.
 
     Keyword Args:
         beta (float, optional): weight of the KL penalty (the paper's :math:`\tau`); the initial
