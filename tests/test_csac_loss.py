@@ -286,7 +286,8 @@ def test_stacked_mlp_critic_pass_is_bit_identical_to_torch_vmap(activation, num_
     for direct in (stacked, dataclasses.replace(stacked, layers=None)):
         value = direct.values(params, inputs, "state_action_value")
         weights = torch.randn(value.shape, generator=torch.Generator().manual_seed(0))
-        results.append((value, torch.autograd.grad((value * weights).sum(), [inputs[1], *params.values(True, True)])))
+        grads = torch.autograd.grad((value * weights).sum(), [inputs[1], *params.values(True, True)])
+        results.append((value, grads))
     (value, grads), (value_vmap, grads_vmap) = results
     assert value.shape == (num_critics, *batch, 1)
     torch.testing.assert_close(value, value_vmap, rtol=0, atol=0)
@@ -294,9 +295,16 @@ def test_stacked_mlp_critic_pass_is_bit_identical_to_torch_vmap(activation, num_
         torch.testing.assert_close(g, g_vmap, rtol=0, atol=0)
 
 
-@pytest.mark.parametrize("extra", [{"dropout": 0.1}, {"norm_class": nn.LayerNorm, "norm_kwargs": {"normalized_shape": 16}}])
-def test_stacked_mlp_pass_is_skipped_for_an_mlp_with_other_layers(extra):
-    qvalue = ValueOperator(MLP(N_OBS + N_ACT, 1, num_cells=[16], **extra), in_keys=["observation", "action"])
+@pytest.mark.parametrize("extra", [
+    {"dropout": 0.1},
+    {"norm_class": nn.LayerNorm, "norm_kwargs": {"normalized_shape": 16}},
+    "hook",
+])
+def test_stacked_mlp_pass_is_skipped_for_an_mlp_with_other_layers_or_hooks(extra):
+    mlp = MLP(N_OBS + N_ACT, 1, num_cells=[16], **(extra if isinstance(extra, dict) else {}))
+    if extra == "hook":
+        mlp[0].register_forward_hook(lambda module, args, output: output)
+    qvalue = ValueOperator(mlp, in_keys=["observation", "action"])
     loss = CSACLoss(make_actor(), qvalue)
     assert loss._direct_critic is not None and loss._direct_critic.layers is None
     loss.make_value_estimator(gamma=0.9)

@@ -500,8 +500,8 @@ class _DirectCritic:
     When the critic's network is a plain MLP (``nn.Linear`` layers and elementwise activations),
     the vmapped pass is written out as batched matmuls over the stacked weights instead: the same
     kernels ``torch.vmap`` dispatches to, bit for bit, without its per-operation batching layer,
-    which in eager mode costs about a third of each pass on a CPU. Under ``torch.compile`` the
-    vmapped pass is kept: Dynamo removes that layer itself, and its lowering runs faster."""
+    a large part of each pass's time in eager mode on a CPU. Under ``torch.compile`` the vmapped
+    pass is kept: Dynamo removes that layer itself, and its lowering runs faster."""
 
     net: nn.Module
     in_keys: tuple[NestedKey, ...]  # unravelled, positional
@@ -558,7 +558,10 @@ _ELEMENTWISE = (nn.ReLU, nn.Tanh, nn.ELU, nn.LeakyReLU, nn.GELU, nn.SiLU, nn.Sig
 
 def _plain_mlp_layers(net: nn.Module, num_inputs: int) -> tuple[tuple[str | None, nn.Module], ...] | None:
     """The layers of ``net`` if it is an ``nn.Sequential`` (or torchrl ``MLP`` with its plain
-    output shape) of ``nn.Linear`` layers and elementwise activations, else ``None``."""
+    output shape) of ``nn.Linear`` layers and elementwise activations, without hooks (the
+    batched pass does not call the layers), else ``None``."""
+    if any(m._forward_hooks or m._forward_pre_hooks for m in net.modules()):
+        return None
     if type(net) is MLP:
         if net._reshape_out:
             return None
