@@ -41,7 +41,7 @@ results compiled $R/compiled_* --group-by compile.enabled --last-k 3
 # Trained policies (100k frames, seeds 2-4) forked at 100k onto a fresh replay buffer, 50k frames
 # more, with friction x2.5 from the fork on and without (control): final = mean at 145k and 150k.
 results fork100k $R/fork100k_* --env-by env.shift.at_frames --last-k 2 --fork-at 100000
-# beta = 0.001 and 0.1 (compiled) against the main runs' beta = 0.01 and SAC (eager), seeds 2-4, 100k frames:
-# final = mean of the evaluations at 90k, 95k and 100k.
+# beta = 0.001 and 0.1 (compiled) against the main runs' beta = 0.01 and SAC (eager), seeds 2-4, 100k frames
+# (beta = 0.1 on Hopper: seeds 0-4): final = mean of the evaluations at 90k, 95k and 100k.
 results beta $R/beta_* $R/halfcheetah_*_seed2 $R/halfcheetah_*_seed3 $R/halfcheetah_*_seed4 \
-  --group-by loss.beta --last-k 3
+  $R/hopper_*_seed2 $R/hopper_*_seed3 $R/hopper_*_seed4 --group-by loss.beta --last-k 3
