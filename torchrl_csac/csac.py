@@ -544,7 +544,9 @@ class _DirectCritic:
                 continue
             weight, bias = params.get((key, "weight")).mT, params.get((key, "bias"), None)
             if h.ndim == 2:  # [critics, batch, out] from the shared input
-                h = torch.matmul(h, weight) if bias is None else torch.matmul(h, weight) + bias.unsqueeze(-2)
+                h = torch.matmul(h, weight)
+                if bias is not None:
+                    h = h + bias.unsqueeze(-2)
             else:
                 h = torch.bmm(h, weight) if bias is None else torch.baddbmm(bias.unsqueeze(-2), h, weight)
         return h.reshape(h.shape[0], *batch_shape, h.shape[-1])
