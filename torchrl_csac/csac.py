@@ -524,7 +524,8 @@ class _DirectCritic:
         params = params.get("module")
         if self.loop:
             return torch.stack([self._value(p, *inputs) for p in params.unbind(0)])
-        if self.layers is not None and not is_compiling():  # compiled, Dynamo's own vmap lowering is faster
+        # Compiled, Dynamo's own lowering of the vmap is faster (benchmarks/bench_stacked_critics.txt).
+        if self.layers is not None and not is_compiling():
             return self._stacked_mlp(params, inputs)
         in_dims = (0, *(None,) * len(inputs))
         return torch.vmap(self._value, in_dims, randomness=self.randomness)(params, *inputs)
