@@ -6,6 +6,14 @@ tanh-Gaussian actor, auto-tuned temperature. Same sizes and schedule as the reci
 temperature update per env step after the random warm-up.
 
     python benchmarks/plain_sac.py --env HalfCheetah-v4 --frames 3000 --warmup 1000
+
+With ``--eval-every N --out DIR`` it is also the sample-efficiency control for the recipe: every
+N frames, ``--eval-episodes`` deterministic episodes (tanh of the mean) on a separate env seeded
+``seed + 1_000_003`` as the recipe's, written to ``DIR/curves.csv`` in the layout of
+``recipes/results.py`` (tag ``eval/return``, algorithm ``plain_sac``):
+
+    python benchmarks/plain_sac.py --env HalfCheetah-v4 --frames 100000 --warmup 5000 \
+        --eval-every 5000 --seed 0 --out runs/plain/halfcheetah_seed0
 """
 from __future__ import annotations
 
@@ -98,9 +106,37 @@ class SAC:
         return q_loss.detach(), pi_loss.detach()
 
 
+def evaluate(agent: SAC, env: gym.Env, episodes: int) -> float:
+    """Mean return of ``episodes`` complete episodes with the deterministic action."""
+    returns = []
+    for _ in range(episodes):
+        obs, _ = env.reset()
+        done, total = False, 0.0
+        while not done:
+            with torch.no_grad():
+                action = agent.actor.act(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
+            obs, reward, terminated, truncated, _ = env.step(action)
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+    return float(np.mean(returns))
+
+
+def _write_curve(out: str, env_id: str, seed: int, points: list[tuple[int, float]]) -> None:
+    from pathlib import Path
+
+    path = Path(out)
+    path.mkdir(parents=True, exist_ok=True)
+    with open(path / "curves.csv", "w") as f:
+        f.write("env,algorithm,seed,run_dir,tag,step,value\n")
+        for step, value in points:
+            f.write(f"{env_id},plain_sac,{seed},{out},eval/return,{step},{value}\n")
+
+
 def run(env_id="HalfCheetah-v4", frames=3000, warmup=1000, seed=0, threads=1, compile=False,
-        buffer_size=1_000_000, batch_size=256) -> dict:
-    """Train for ``frames`` env steps; return the env steps per second after the warm-up."""
+        buffer_size=1_000_000, batch_size=256, eval_every=0, eval_episodes=5, out=None) -> dict:
+    """Train for ``frames`` env steps; return the env steps per second after the warm-up (and,
+    with ``eval_every``, the evaluation curve, also written to ``out/curves.csv``)."""
     torch.set_num_threads(threads)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -109,6 +145,10 @@ def run(env_id="HalfCheetah-v4", frames=3000, warmup=1000, seed=0, threads=1, co
     low, high = env.action_space.low, env.action_space.high
     agent = SAC(obs_dim, act_dim, low, high)
     update = torch.compile(agent.update) if compile else agent.update
+    eval_env = gym.make(env_id) if eval_every else None
+    if eval_env is not None:
+        eval_env.reset(seed=seed + 1_000_003)
+    curve: list[tuple[int, float]] = []
     size = min(buffer_size, frames)
     buf_obs = np.zeros((size, obs_dim), np.float32)
     buf_next = np.zeros((size, obs_dim), np.float32)
@@ -140,11 +180,19 @@ def run(env_id="HalfCheetah-v4", frames=3000, warmup=1000, seed=0, threads=1, co
             update_start = time.perf_counter()
             update(*batch)
             update_seconds += time.perf_counter() - update_start
+        if eval_every and (step + 1) % eval_every == 0:
+            curve.append((step + 1, evaluate(agent, eval_env, eval_episodes)))
+            if out:
+                _write_curve(out, env_id, seed, curve)
+            print(f"frames {step + 1}: eval return {curve[-1][1]:.1f}", flush=True)
     elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     env.close()
     n = frames - warmup
-    return {"frames": n, "seconds": elapsed, "fps": n / elapsed, "fps_cpu": n / cpu,
-            "update_ms": 1e3 * update_seconds / n}
+    result = {"frames": n, "seconds": elapsed, "fps": n / elapsed, "fps_cpu": n / cpu,
+              "update_ms": 1e3 * update_seconds / n}
+    if curve:
+        result["eval_return"] = curve[-1][1]
+    return result
 
 
 if __name__ == "__main__":
@@ -154,5 +202,10 @@ if __name__ == "__main__":
     parser.add_argument("--warmup", type=int, default=1000)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--compile", action="store_true")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--eval-every", type=int, default=0, help="frames between evaluations (0: none)")
+    parser.add_argument("--eval-episodes", type=int, default=5)
+    parser.add_argument("--out", default=None, help="folder for curves.csv")
     args = parser.parse_args()
-    print(run(args.env, args.frames, args.warmup, threads=args.threads, compile=args.compile))
+    print(run(args.env, args.frames, args.warmup, seed=args.seed, threads=args.threads, compile=args.compile,
+              eval_every=args.eval_every, eval_episodes=args.eval_episodes, out=args.out))

@@ -85,6 +85,11 @@ def _hidden_sizes(v) -> str | None:
     return None if ok else "a non-empty list of positive integers, e.g. [256,256]"
 
 
+def _log_std_bounds(v) -> str | None:
+    ok = isinstance(v, Sequence) and not isinstance(v, str) and len(v) == 2 and all(_is_num(x) for x in v) and v[0] < v[1]
+    return None if ok else "a pair [low, high] of numbers with low < high"
+
+
 def _target_entropy(v) -> str | None:
     return None if v == "auto" or _is_num(v) else "'auto' or a number"
 
@@ -216,8 +221,10 @@ SCHEMA: dict[str, Any] = {
     "network": {
         "hidden_sizes": _hidden_sizes,
         "activation": one_of("relu", "tanh", "elu", "leaky_relu"),
+        "scale_mapping": one_of("biased_softplus", "tanh_log_std"),
         "default_policy_scale": number(0.0, lo_open=True),
         "scale_lb": number(0.0, lo_open=True),
+        "log_std_bounds": _log_std_bounds,
     },
     "logger": {
         "backend": one_of("tensorboard", "csv", "none"),

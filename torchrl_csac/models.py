@@ -31,7 +31,7 @@ from torchrl.modules import (
 )
 from torchrl.modules.distributions import TanhNormal
 
-__all__ = ["ACTIVATIONS", "OpaqueReLU", "make_actor_critic"]
+__all__ = ["ACTIVATIONS", "OpaqueReLU", "TanhLogStdNormalParams", "make_actor_critic"]
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
 
@@ -116,6 +116,38 @@ class OpaqueReLU(nn.Module):
         return _relu(x)
 
 
+class TanhLogStdNormalParams(nn.Module):
+    """Split the last dim into ``(loc, scale)`` with ``log(scale)`` squashed into ``[low, high]``.
+
+    ``log_scale = low + (high - low) * (tanh(x) + 1) / 2``: the parametrisation of the original
+    SAC code and of CleanRL / SB3 (bounds ``[-5, 2]``). At ``x = 0`` the scale is
+    ``exp((low + high) / 2)`` (0.22 for the default bounds), a narrower initial policy than
+    TorchRL's ``NormalParamExtractor`` (``biased_softplus_1.0``: scale 1 at ``x = 0``, no upper
+    bound).
+    """
+
+    def __init__(self, low: float = -5.0, high: float = 2.0) -> None:
+        super().__init__()
+        if not low < high:
+            raise ValueError(f"log-std bounds must satisfy low < high, got [{low}, {high}]")
+        self.low, self.high = float(low), float(high)
+
+    def forward(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        loc, raw = x.chunk(2, -1)
+        log_scale = self.low + 0.5 * (self.high - self.low) * (torch.tanh(raw) + 1.0)
+        return loc, log_scale.exp()
+
+
+def _normal_params(net_cfg: Mapping[str, Any]) -> nn.Module:
+    if net_cfg.get("scale_mapping", "biased_softplus") == "tanh_log_std":
+        low, high = net_cfg.get("log_std_bounds", (-5.0, 2.0))
+        return TanhLogStdNormalParams(low, high)
+    return NormalParamExtractor(
+        scale_mapping=f"biased_softplus_{float(net_cfg['default_policy_scale'])}",
+        scale_lb=float(net_cfg["scale_lb"]),
+    )
+
+
 def _mlp(net_cfg: Mapping[str, Any], out_features: int, device, compiled: bool = False) -> MLP:
     activation = ACTIVATIONS[net_cfg["activation"]]
     if compiled and activation is nn.ReLU:
@@ -147,13 +179,7 @@ def make_actor_critic(
     action_spec = env.action_spec_unbatched.to(device)
     action_dim = action_spec.shape[-1]
     if stochastic:
-        body = nn.Sequential(
-            _mlp(net_cfg, 2 * action_dim, device, compiled),
-            NormalParamExtractor(
-                scale_mapping=f"biased_softplus_{float(net_cfg['default_policy_scale'])}",
-                scale_lb=float(net_cfg["scale_lb"]),
-            ),
-        )
+        body = nn.Sequential(_mlp(net_cfg, 2 * action_dim, device, compiled), _normal_params(net_cfg))
         actor = ProbabilisticActor(
             TensorDictModule(body, in_keys=["observation"], out_keys=["loc", "scale"]),
             in_keys=["loc", "scale"],
