@@ -41,7 +41,7 @@ from torchrl.objectives import SACLoss, SoftUpdate
 
 from torchrl_csac import CSACLoss
 from torchrl_csac.losses import compile_update
-from torchrl_csac.models import OpaqueReLU
+from torchrl_csac.modules import OpaqueReLU
 
 N_OBS, N_ACT, BATCH, CELLS = 17, 6, 256, [256, 256]
 RECIPE_COMPILE = {"mode": None, "cudagraphs": False, "module_guards": False}  # conf/config.yaml's

@@ -21,7 +21,7 @@ from torchrl.objectives.sac import compute_rsample_log_prob
 
 import torchrl_csac.csac
 from torchrl_csac import CSACLoss
-from torchrl_csac.models import OpaqueReLU
+from torchrl_csac.modules import OpaqueReLU
 
 from loss_builders import make_actor, make_batch, make_qvalue, N_ACT, N_OBS
 

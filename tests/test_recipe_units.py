@@ -14,7 +14,8 @@ from torchrl_csac.distributed import ray_available
 from torchrl_csac.config import validate
 from torchrl_csac.envs import make_env
 from torchrl_csac.losses import compile_update, make_loss, make_optimizer
-from torchrl_csac.models import OpaqueReLU, make_actor_critic
+from torchrl_csac.models import make_actor_critic
+from torchrl_csac.modules import OpaqueReLU
 
 sys.path.insert(0, str(ROOT / "recipes"))
 from train import make_update  # noqa: E402

@@ -19,7 +19,7 @@ from torchrl.modules.distributions import IndependentNormal, TanhNormal
 from torchrl.objectives.sac import compute_rsample_log_prob, SACLoss
 from torchrl.objectives.utils import distance_loss
 
-from torchrl_csac.models import OpaqueReLU
+from torchrl_csac.modules import OpaqueReLU
 
 PRIOR_UPDATES = ("soft", "hard", "step", "manual")
 KL_ESTIMATORS = ("exact", "sample")

@@ -5,8 +5,8 @@
 # it works; a run whose folder holds DONE, or is committed under runs/ here, is skipped.
 set -u
 cd "$(dirname "$0")/../.."
-RUNS_DIR=${RUNS_DIR:-runs/sample_efficiency}
-QUEUE=${QUEUE:-benchmarks/sample_efficiency/queue.txt}
+RUNS_DIR=$(realpath -m "${RUNS_DIR:-runs/sample_efficiency}")
+QUEUE=$(realpath "${QUEUE:-benchmarks/sample_efficiency/queue.txt}")
 JOBS=${JOBS:-2}
 mkdir -p "$RUNS_DIR"
 worker() {
@@ -19,6 +19,8 @@ worker() {
       picked="$name"; break
     done < "$QUEUE"
     [ -z "$picked" ] && return 0
+    # Never more than $JOBS training processes on the machine, whoever started them.
+    while [ "$(pgrep -fc 'recipes/train.py|benchmarks/plain_sac.py')" -ge "$JOBS" ]; do sleep 20; done
     dir=$RUNS_DIR/$picked
     rm -rf "$dir"
     if [ "$kind" = plain ]; then
