@@ -45,7 +45,7 @@ def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, thr
             collector: tuple[str, ...] = ()) -> dict:
     from hydra import compose, initialize_config_dir
 
-    from torchrl_csac.config import validate
+    from torchrl_csac.recipe.config import validate
     from train import train
 
     task, version = env.rsplit("-", 1)
@@ -91,7 +91,7 @@ def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, e
     from hydra import compose, initialize_config_dir
     from torchrl.trainers.algorithms.configs import instantiate_trainer
 
-    import torchrl_csac.trainer_configs  # noqa: F401
+    import torchrl_csac.recipe.trainer_configs  # noqa: F401
 
     torch.set_num_threads(threads)
     probe = gym.make(env)

@@ -33,16 +33,16 @@ from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 from torchrl.checkpoint import StopOnSignal, resume_config
 
-from torchrl_csac.checkpoint import (
+from torchrl_csac.recipe.checkpoint import (
     complete_resumed_config, make_checkpointer, read_run_state, resolve_checkpoint_path,
 )
-from torchrl_csac.collectors import make_collector, sync_weights
-from torchrl_csac.config import ConfigError, validate
-from torchrl_csac.distributed import CollectorWorkerError
+from torchrl_csac.recipe.collectors import make_collector, sync_weights
+from torchrl_csac.recipe.config import ConfigError, validate
+from torchrl_csac.recipe.distributed import CollectorWorkerError
 from torchrl_csac.dynamics import make_frame_counter
-from torchrl_csac.envs import evaluate, make_env
-from torchrl_csac.loggers import PhaseTimer, TrainingMetrics, make_logger
-from torchrl_csac.losses import (
+from torchrl_csac.recipe.envs import evaluate, make_env
+from torchrl_csac.recipe.loggers import PhaseTimer, TrainingMetrics, make_logger
+from torchrl_csac.recipe.losses import (
     apply_learning_rates,
     compile_update,
     loss_terms,
@@ -50,8 +50,8 @@ from torchrl_csac.losses import (
     make_optimizer,
     q_means,
 )
-from torchrl_csac.models import make_actor_critic
-from torchrl_csac.replay import make_replay_buffer
+from torchrl_csac.recipe.models import make_actor_critic
+from torchrl_csac.recipe.replay import make_replay_buffer
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
@@ -81,7 +81,7 @@ def make_update(loss_module, optimizer, target_updater, *, clip_grad_norm=None, 
 
 
 def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path=None) -> dict:
-    """Run the recipe on a validated config (``torchrl_csac.config.validate``); return a summary."""
+    """Run the recipe on a validated config (``torchrl_csac.recipe.config.validate``); return a summary."""
     if cfg["threads"]:
         torch.set_num_threads(cfg["threads"])
     device = cfg["device"]

@@ -8,8 +8,8 @@ import sys
 import pytest
 from recipe_helpers import CONF, ROOT, TRAIN, compose, env
 
-from torchrl_csac.config import ConfigError, validate
-from torchrl_csac.distributed import ray_available
+from torchrl_csac.recipe.config import ConfigError, validate
+from torchrl_csac.recipe.distributed import ray_available
 
 GROUPS = sorted(p.name for p in CONF.iterdir() if p.is_dir())
 
@@ -40,7 +40,7 @@ def test_defaults_are_the_seeds_hyperparameters():
 def test_every_group_option_composes_and_validates(group, option):
     overrides = [f"{group}={option}"]
     if (group, option) == ("replay_buffer", "prioritized"):
-        from torchrl_csac.replay import prioritized_available
+        from torchrl_csac.recipe.replay import prioritized_available
 
         if not prioritized_available():
             with pytest.raises(ConfigError, match="replay_buffer.prioritized"):
@@ -142,7 +142,7 @@ def test_train_fails_fast_with_one_line(tmp_path, override, expected):
 
 
 # TorchRL's ConfigStore holds schemas named like our groups (loss/sac, collector/multi_sync,
-# logger/csv, ...): once torchrl_csac.trainer_configs (and with it TorchRL's store) is imported,
+# logger/csv, ...): once torchrl_csac.recipe.trainer_configs (and with it TorchRL's store) is imported,
 # Hydra matches conf/*.yaml against them. These checks therefore run in a subprocess, which keeps
 # the ConfigStore of this test process clean (restoring the store afterwards is not enough: the
 # cached module import would not register loss/csac again).
@@ -151,7 +151,7 @@ import os, sys, tempfile
 import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
-import torchrl_csac.trainer_configs  # noqa: F401
+import torchrl_csac.recipe.trainer_configs  # noqa: F401
 from torchrl.trainers.algorithms.configs import instantiate_trainer
 from torchrl_csac import CSACLoss
 

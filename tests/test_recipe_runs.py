@@ -11,7 +11,7 @@ import torch
 from recipe_helpers import TINY, TRAIN, csv_scalar, env, run_train
 from torchrl.checkpoint import Checkpoint
 
-from torchrl_csac.checkpoint import load_run, read_run_state, resolve_checkpoint_path
+from torchrl_csac.recipe.checkpoint import load_run, read_run_state, resolve_checkpoint_path
 
 
 def _checkpoints(run_dir):

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 from recipe_helpers import compose, csv_scalar, run_train, TINY
 
-from torchrl_csac.config import ConfigError, validate
+from torchrl_csac.recipe.config import ConfigError, validate
 
 # The same tiny budget as the Pendulum smoke runs, on another env.
 SHORT = [o for o in TINY if not o.startswith("env=")]

@@ -9,12 +9,12 @@ import pytest
 import torch
 from recipe_helpers import ROOT, compose
 
-from torchrl_csac.collectors import make_collector, sync_weights
-from torchrl_csac.distributed import ray_available
-from torchrl_csac.config import validate
-from torchrl_csac.envs import make_env
-from torchrl_csac.losses import compile_update, make_loss, make_optimizer
-from torchrl_csac.models import make_actor_critic
+from torchrl_csac.recipe.collectors import make_collector, sync_weights
+from torchrl_csac.recipe.distributed import ray_available
+from torchrl_csac.recipe.config import validate
+from torchrl_csac.recipe.envs import make_env
+from torchrl_csac.recipe.losses import compile_update, make_loss, make_optimizer
+from torchrl_csac.recipe.models import make_actor_critic
 from torchrl_csac.modules import OpaqueReLU
 
 sys.path.insert(0, str(ROOT / "recipes"))
@@ -154,7 +154,7 @@ def test_resumed_config_gains_keys_added_after_the_checkpoint_but_not_another_op
     from omegaconf import OmegaConf
 
     from recipe_helpers import CONF
-    from torchrl_csac.checkpoint import complete_resumed_config
+    from torchrl_csac.recipe.checkpoint import complete_resumed_config
 
     # A SAC run's config as an older recipe saved it: no compile.module_guards yet.
     saved = OmegaConf.to_container(compose("loss=sac", "compile.enabled=true"), resolve=False)

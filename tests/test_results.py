@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("rliable")
 pytest.importorskip("matplotlib")
 
-from torchrl_csac import results as R  # noqa: E402
+from torchrl_csac.recipe import results as R  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CLI = ROOT / "recipes" / "results.py"

@@ -35,7 +35,7 @@ import sys
 from pathlib import Path
 from omegaconf import OmegaConf
 from torchrl.checkpoint import Checkpoint
-from torchrl_csac.checkpoint import resolve_checkpoint_path
+from torchrl_csac.recipe.checkpoint import resolve_checkpoint_path
 run = Path(sys.argv[1])
 cfg = Checkpoint.read_component(resolve_checkpoint_path(run / "checkpoints"), "config")
 OmegaConf.save(OmegaConf.create(cfg), run / ".hydra" / "config.yaml")

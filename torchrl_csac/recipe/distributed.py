@@ -53,7 +53,7 @@ def make_ray_collector(
     Args:
         collector_cfg: the ``collector`` group, with its ``ray`` block (``address``, ``sync``,
             ``cpus_per_worker``, ``gpus_per_worker``, ``object_store_mb``, ``timeout_s``).
-        env_factory: a picklable env constructor (``torchrl_csac.envs.env_factory``); each worker
+        env_factory: a picklable env constructor (``torchrl_csac.recipe.envs.env_factory``); each worker
             steps the ``envs_per_worker`` serial envs it builds.
         policy: the exploration policy; a copy goes to each worker.
         total_frames: frames the collector yields.

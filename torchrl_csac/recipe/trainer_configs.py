@@ -46,7 +46,7 @@ class CSACLossConfig(SACLossConfig):
     prior_tau: float = 0.005
     prior_period: int = 1000
     kl_estimator: str = "exact"
-    _target_: str = "torchrl_csac.trainer_configs._make_csac_loss"
+    _target_: str = "torchrl_csac.recipe.trainer_configs._make_csac_loss"
 
 
 def register_configs() -> None:

@@ -3,7 +3,7 @@
 :func:`validate` checks every value of the recipe config before any env or network is built and
 raises :class:`ConfigError` with one line naming the key and what is allowed.
 
-The ``csac`` entry of TorchRL's own ConfigStore lives in :mod:`torchrl_csac.trainer_configs`
+The ``csac`` entry of TorchRL's own ConfigStore lives in :mod:`torchrl_csac.recipe.trainer_configs`
 (kept apart: the recipe's ``conf/loss/*.yaml`` must not be matched against TorchRL's schemas).
 """
 from __future__ import annotations
@@ -312,7 +312,7 @@ def validate(cfg: Any) -> dict[str, Any]:
     if rb["batch_size"] > rb["size"]:
         _fail("replay_buffer.batch_size", rb["batch_size"], f"at most replay_buffer.size={rb['size']}")
     if rb["prioritized"]:
-        from torchrl_csac.replay import prioritized_available
+        from torchrl_csac.recipe.replay import prioritized_available
 
         if not prioritized_available():
             raise ConfigError(
@@ -330,7 +330,7 @@ def validate(cfg: Any) -> dict[str, Any]:
     if col["type"] == "single" and col["num_workers"] != 1:
         _fail("collector.num_workers", col["num_workers"], "1 with collector=single (use collector=multi_sync or multi_async)")
     if col["type"] == "ray":
-        from torchrl_csac.distributed import ray_available
+        from torchrl_csac.recipe.distributed import ray_available
 
         if not ray_available():
             _fail("collector.type", "ray", "an installed Ray: pip install -e '.[scale]'")
@@ -373,7 +373,7 @@ def validate(cfg: Any) -> dict[str, Any]:
         return cfg
     shift = cfg["env"]["shift"]
     if shift["at_frames"] is not None:
-        from torchrl_csac.envs import MUJOCO_TASKS
+        from torchrl_csac.recipe.envs import MUJOCO_TASKS
 
         if cfg["env"]["task"] not in MUJOCO_TASKS:
             _fail("env.shift.at_frames", shift["at_frames"], f"null for a non-MuJoCo task (MuJoCo: {', '.join(MUJOCO_TASKS)})")

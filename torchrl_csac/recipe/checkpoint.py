@@ -106,10 +106,10 @@ def load_run(path: str | Path, *, device: str = "cpu"):
     """
     from omegaconf import OmegaConf
 
-    from torchrl_csac.config import validate
-    from torchrl_csac.envs import make_env
-    from torchrl_csac.losses import make_loss
-    from torchrl_csac.models import make_actor_critic
+    from torchrl_csac.recipe.config import validate
+    from torchrl_csac.recipe.envs import make_env
+    from torchrl_csac.recipe.losses import make_loss
+    from torchrl_csac.recipe.models import make_actor_critic
 
     path = resolve_checkpoint_path(path)
     cfg = validate(OmegaConf.create(Checkpoint.read_component(path, "config")))

@@ -2,7 +2,7 @@
 
 ``collector.type=single`` steps the env in the training process. The two multi-process kinds run
 ``num_workers`` worker processes with ``envs_per_worker`` serial envs each; ``ray`` runs them as
-Ray actors, locally or on a cluster (``torchrl_csac.distributed``). After every round of updates
+Ray actors, locally or on a cluster (``torchrl_csac.recipe.distributed``). After every round of updates
 the recipe calls :func:`sync_weights`, which pushes the trained policy weights to wherever the
 collector runs its copy of the policy (a no-op copy for ``single``).
 """
@@ -15,7 +15,7 @@ from torch import nn
 from torchrl.collectors import BaseCollector, Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
-from torchrl_csac.envs import env_factory, make_env
+from torchrl_csac.recipe.envs import env_factory, make_env
 
 __all__ = ["COLLECTORS", "make_collector", "sync_weights"]
 
@@ -62,7 +62,7 @@ def make_collector(
         return Collector(env, policy, **common)
     factory = env_factory(env_cfg, num_envs=envs_per_worker, frame_counter=frame_counter)
     if kind == "ray":
-        from torchrl_csac.distributed import make_ray_collector
+        from torchrl_csac.recipe.distributed import make_ray_collector
 
         collector = make_ray_collector(
             collector_cfg, factory, policy, total_frames=total_frames,
