@@ -22,7 +22,8 @@ threads: 1                    # torch.set_num_threads (0: torch's default). The 
 progress_bar: true
 
 compile:
-  enabled: false              # torch.compile the update step (17-70 s cold start on CPU)
+  enabled: auto               # auto: torch.compile the update when the run learns >= 50k frames
+                              # (compiling costs 17-70 s on a CPU, then each update runs faster) | true | false
   mode: null                  # null | default | reduce-overhead | max-autotune
   cudagraphs: false           # CUDA only: TorchRL's CudaGraphModule around the update
   module_guards: false        # true: Dynamo re-checks every nn.Module attribute at each call (slower)

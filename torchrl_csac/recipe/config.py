@@ -192,7 +192,7 @@ SCHEMA: dict[str, Any] = {
     "total_frames": integer(1),
     "resume": optional(string),
     "compile": {
-        "enabled": boolean,
+        "enabled": lambda v: None if v == "auto" or isinstance(v, bool) else "'auto', true or false",
         "mode": optional(one_of("default", "reduce-overhead", "max-autotune", "max-autotune-no-cudagraphs")),
         "cudagraphs": boolean,
         "module_guards": boolean,
@@ -247,6 +247,11 @@ SCHEMA: dict[str, Any] = {
         "nan_at_frame": optional(integer(0)),
     },
 }
+
+
+#: ``compile.enabled=auto`` compiles the update when a run learns for at least this many frames:
+#: compiling costs 17-70 s per process on a CPU, and saves about 2-3 ms per update.
+AUTO_COMPILE_MIN_FRAMES = 50_000
 
 
 def _fail(key: str, value: Any, allowed: str) -> None:
@@ -348,6 +353,9 @@ def validate(cfg: Any) -> dict[str, Any]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
     if loss_cfg["name"] == "csac" and loss_cfg["target_kl"] is not None and loss_cfg["beta"] <= 0:
         _fail("loss.beta", loss_cfg["beta"], "a number > 0 when loss.target_kl is set (beta adapts in log space)")
+    if cfg["compile"]["enabled"] == "auto":
+        learning_frames = cfg["total_frames"] - cfg["collector"]["init_random_frames"]
+        cfg["compile"]["enabled"] = learning_frames >= AUTO_COMPILE_MIN_FRAMES
     # TorchRL's critic loop (deactivate_vmap) re-registers TensorDict pytree nodes on every call,
     # which fails a torch.compile guard: the compiled update would recompile at every step.
     if loss_cfg["deactivate_vmap"] is None:
