@@ -1,0 +1,81 @@
+"""The sample-efficiency ablation table: evaluation return at 50k and 100k frames per variant.
+
+Reads every finished run under ``benchmarks/sample_efficiency/runs/`` (recipe runs: TensorBoard
+``eval/return``; ``benchmarks/plain_sac.py`` runs: their ``curves.csv``), groups them by the run
+name without its ``_seedN`` suffix, and prints a markdown table with the published SAC reference
+beside them. The recipe's old defaults come from the committed main set
+(``benchmarks/results/main/curves.csv``, algorithm ``sac``), run with the same protocol.
+
+    python benchmarks/sample_efficiency/make_table.py > benchmarks/sample_efficiency/results.md
+"""
+from __future__ import annotations
+
+import re
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from torchrl_csac.recipe.results import EVAL_TAG, read_curves_csv, read_scalars  # noqa: E402
+
+RUNS = ROOT / "benchmarks" / "sample_efficiency" / "runs"
+MAIN = ROOT / "benchmarks" / "results" / "main" / "curves.csv"
+FRAMES = (50_000, 100_000)
+# Published SAC (SimbaV2 repository, results/baseline/sac.csv: MuJoCo v4, 10 seeds, deterministic
+# evaluation), mean ± std over seeds at the evaluation nearest to each frame count.
+PUBLISHED = {
+    "HalfCheetah-v4": {50_000: (4212, 525), 100_000: (6156, 738)},
+    "Hopper-v4": {50_000: (530, 300), 100_000: (1103, 388)},
+}
+TASKS = {"hc": "HalfCheetah-v4", "hopper": "Hopper-v4"}
+
+
+def value_at(steps: np.ndarray, values: np.ndarray, frames: int) -> float | None:
+    """The evaluation at ``frames`` (or the last one within 1000 frames before it)."""
+    ok = (steps <= frames) & (steps > frames - 1000)
+    return float(values[ok][-1]) if ok.any() else None
+
+
+def curves() -> dict[tuple[str, str], dict[int, tuple[np.ndarray, np.ndarray]]]:
+    """(task, variant) -> seed -> (steps, values)."""
+    out: dict = defaultdict(dict)
+    for run in read_curves_csv(MAIN):
+        if run.algorithm == "sac" and EVAL_TAG in run.curves:
+            out[(run.env, "recipe, old defaults (main set)")][run.seed] = run.curves[EVAL_TAG]
+    for folder in sorted(RUNS.glob("*")):
+        match = re.fullmatch(r"([a-z]+)_(.+)_seed(\d+)", folder.name)
+        if not match or not (folder / "DONE").exists():
+            continue
+        task, variant, seed = TASKS[match[1]], match[2], int(match[3])
+        if (folder / "curves.csv").exists():
+            (run,) = read_curves_csv(folder / "curves.csv")
+            curve = run.curves[EVAL_TAG]
+        else:
+            curve = read_scalars(folder, [EVAL_TAG])[EVAL_TAG]
+        out[(task, variant)][seed] = curve
+    return out
+
+
+def main() -> None:
+    rows = curves()
+    print("| task | variant | seeds | return at 50k | return at 100k |")
+    print("|---|---|---|---:|---:|")
+    for task in TASKS.values():
+        mean, std = zip(*(PUBLISHED[task][f] for f in FRAMES))
+        print(f"| {task} | published SAC (10 seeds) | 0-9 | {mean[0]} ± {std[0]} | {mean[1]} ± {std[1]} |")
+        for (t, variant), seeds in sorted(rows.items()):
+            if t != task:
+                continue
+            cells = []
+            for frames in FRAMES:
+                vals = [v for v in (value_at(*seeds[s], frames) for s in sorted(seeds)) if v is not None]
+                cells.append(f"{np.mean(vals):.0f} ± {np.std(vals):.0f} (n={len(vals)})" if vals else "–")
+            print(f"| {task} | {variant} | {','.join(map(str, sorted(seeds)))} | {cells[0]} | {cells[1]} |")
+
+
+if __name__ == "__main__":
+    main()
