@@ -13,7 +13,7 @@ pass inside a SAC update):
 * ``- hand-off``: π₀'s loc/scale are not put into the batch copy the terms read.
 
 The last row does what SAC does plus CSAC's forward structure, with CSAC's own policy and critic
-passes run on tensors (``_DirectActor``, ``_DirectCritic``); SACLoss is timed in the same rounds.
+passes run on tensors (``DirectActorPass``, ``DirectCriticPass``); SACLoss is timed in the same rounds.
 Rows are interleaved, medians over repeats. The removals are for measurement only (they change
 what the loss computes).
 
@@ -32,13 +32,14 @@ from torchrl.objectives import SACLoss
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_loss import make_batch, make_update, time_updates  # noqa: E402
 
-from torchrl_csac import CSACLoss, csac  # noqa: E402
+from torchrl_csac import CSACLoss  # noqa: E402
+from torchrl_csac.objectives import csac  # noqa: E402
 
 
 class NoPriorPass(CSACLoss):
-    def _prior_loc_scale(self, tensordict):
+    def _prior_pass(self, tensordict):
         if "_cached_prior" not in self.__dict__:
-            self.__dict__["_cached_prior"] = super()._prior_loc_scale(tensordict)
+            self.__dict__["_cached_prior"] = super()._prior_pass(tensordict)
         return self.__dict__["_cached_prior"]
 
 
@@ -48,8 +49,8 @@ class NoPriorUpdate(NoPriorPass):
 
 
 class NoKL(NoPriorUpdate):
-    def _sample_with_kl(self, tensordict):
-        dist = self._policy_dist(tensordict, self.actor_network_params)
+    def _sample_with_kl(self, tensordict, prior=None):
+        dist = self._actor_pass.dist(tensordict, self.actor_network_params)
         action, log_prob = csac.compute_rsample_log_prob(dist)
         return action, log_prob, torch.zeros_like(log_prob.detach())
 

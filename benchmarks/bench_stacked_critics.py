@@ -22,10 +22,11 @@ from torchrl.objectives import SACLoss
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_loss import make_batch, make_update, time_updates  # noqa: E402
 
-from torchrl_csac import CSACLoss, csac  # noqa: E402
+from torchrl_csac import CSACLoss  # noqa: E402
+from torchrl_csac.objectives import _fast_paths  # noqa: E402
 
 
-class _AlwaysStacked(csac._DirectCritic):
+class _AlwaysStacked(_fast_paths.DirectCriticPass):
     def values(self, params, inputs, out_key):  # the stacked pass, also under torch.compile
         return self._stacked_mlp(params.get("module"), inputs)
 
@@ -33,13 +34,13 @@ class _AlwaysStacked(csac._DirectCritic):
 class StackedCSAC(CSACLoss):
     def _make_vmap(self):
         super()._make_vmap()
-        self._direct_critic = _AlwaysStacked(**vars(self._direct_critic))
+        self._critic_pass = _AlwaysStacked(**vars(self._critic_pass))
 
 
 class VmapCSAC(CSACLoss):
     def _make_vmap(self):
         super()._make_vmap()
-        self._direct_critic = dataclasses.replace(self._direct_critic, layers=None)
+        self._critic_pass = dataclasses.replace(self._critic_pass, layers=None)
 
 
 def main():

@@ -6,10 +6,13 @@ import copy
 import dataclasses
 import doctest
 import math
+import re
+from pathlib import Path
 
 import pytest
 import torch
 import torch.distributions as D
+from loss_builders import N_ACT, N_OBS, make_actor, make_batch, make_qvalue
 from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
@@ -19,11 +22,17 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, TruncatedNormal
 from torchrl.objectives import HardUpdate, SACLoss, SoftUpdate, ValueEstimators
 from torchrl.objectives.sac import compute_rsample_log_prob
 
-import torchrl_csac.csac
+import torchrl_csac.objectives.csac
 from torchrl_csac import CSACLoss
 from torchrl_csac.modules import OpaqueReLU
-
-from loss_builders import make_actor, make_batch, make_qvalue, N_ACT, N_OBS
+from torchrl_csac.objectives._fast_paths import (
+    DirectActorPass,
+    DirectCriticPass,
+    TensorDictActorPass,
+    TensorDictCriticPass,
+    _mlp_reshapes_output,
+)
+from torchrl_csac.objectives.kl import _base_normal, _exact_kl, _NormalKL, _pre_squash
 
 pytestmark = pytest.mark.filterwarnings("ignore:No target network updater")
 
@@ -231,16 +240,17 @@ def test_direct_policy_passes_give_the_same_distributions_as_get_dist():
     )
     for actor in (make_actor(), recipe_like):
         loss = CSACLoss(actor, make_qvalue(), prior_update="manual")
-        direct = loss._direct_actor
-        assert direct is not None
+        direct = loss._actor_pass
+        assert isinstance(direct, DirectActorPass)
         perturb_prior(loss)
         batch = make_batch(2, 5)
         results = []
-        for loss._direct_actor in (direct, None):
-            dist = loss._policy_dist(batch.clone(), loss.actor_network_params)
+        for loss._actor_pass in (direct, TensorDictActorPass(loss.actor_network)):
+            dist = loss._actor_pass.dist(batch.clone(), loss.actor_network_params)
             torch.manual_seed(0)
             action, log_prob = compute_rsample_log_prob(dist)
-            results.append((*loss._prior_loc_scale(batch), type(dist), action, log_prob))
+            priors = [_base_normal(_pre_squash(prior)) for prior in loss._prior_pass(batch)]
+            results.append((*[t for p in priors for t in (p.loc, p.scale)], type(dist), action, log_prob))
         for got, expected in zip(*results):
             assert got == expected if isinstance(got, type) else torch.equal(got, expected)
 
@@ -250,12 +260,12 @@ def test_direct_critic_passes_give_the_same_values_and_gradients_as_the_tensordi
     """A plain critic module runs on tensors in all three critic passes; the outputs and every
     parameter's gradient must be those of TorchRL's TensorDict vmap path, on a [B, T] batch."""
     loss = make_loss(deactivate_vmap=deactivate_vmap, prior_update="manual")
-    direct = loss._direct_critic
-    assert direct is not None and direct.loop is deactivate_vmap
+    direct = loss._critic_pass
+    assert isinstance(direct, DirectCriticPass) and direct.loop is deactivate_vmap
     perturb_prior(loss)
     batch = make_batch(2, 5)
     results = []
-    for loss._direct_critic in (direct, None):
+    for loss._critic_pass in (direct, TensorDictCriticPass(loss._vmap_qnetworkN0, tuple(loss.qvalue_network.in_keys))):
         out = run_with_seed(loss, batch)
         results.append((out, {key: grads_of(out[key], list(loss.parameters())) for key in LOSS_KEYS}))
     (out, grads), (out_td, grads_td) = results
@@ -278,8 +288,8 @@ def test_stacked_mlp_critic_pass_is_bit_identical_to_torch_vmap(activation, num_
     qvalue = ValueOperator(MLP(n_obs + n_act, 1, num_cells=cells, activation_class=activation),
                            in_keys=["observation", "action"])
     loss = CSACLoss(make_actor(n_obs, n_act), qvalue, num_qvalue_nets=num_critics)
-    stacked = loss._direct_critic
-    assert stacked is not None and stacked.layers is not None and not stacked.loop
+    stacked = loss._critic_pass
+    assert isinstance(stacked, DirectCriticPass) and stacked.layers is not None and not stacked.loop
     params = loss.qvalue_network_params
     inputs = [torch.randn(*batch, n_obs), torch.randn(*batch, n_act, requires_grad=True)]
     results = []
@@ -306,16 +316,35 @@ def test_stacked_mlp_pass_is_skipped_for_an_mlp_with_other_layers_or_hooks(extra
         mlp[0].register_forward_hook(lambda module, args, output: output)
     qvalue = ValueOperator(mlp, in_keys=["observation", "action"])
     loss = CSACLoss(make_actor(), qvalue)
-    assert loss._direct_critic is not None and loss._direct_critic.layers is None
+    assert isinstance(loss._critic_pass, DirectCriticPass) and loss._critic_pass.layers is None
     loss.make_value_estimator(gamma=0.9)
     assert torch.isfinite(loss(make_batch(8))["loss_qvalue"])
+
+
+def test_mlp_output_shape_check_reads_out_features_when_the_private_flag_is_missing():
+    """Whether an MLP reshapes its output is read from the private MLP._reshape_out, else from
+    the public out_features: both must tell a flat output from a shaped one."""
+    flat, shaped = MLP(N_OBS, 1, num_cells=[4]), MLP(N_OBS, (1, 1), num_cells=[4])
+    assert [_mlp_reshapes_output(m) for m in (flat, shaped)] == [False, True]
+    for mlp in (flat, shaped):
+        del mlp._reshape_out
+    assert [_mlp_reshapes_output(m) for m in (flat, shaped)] == [False, True]
+    critic = ValueOperator(MLP(N_OBS + N_ACT, (1, 1), num_cells=[16]), in_keys=["observation", "action"])
+    del critic.module._reshape_out
+    assert CSACLoss(make_actor(), critic)._critic_pass.layers is None
+
+
+def test_loss_package_imports_no_private_torchrl_module():
+    sources = Path(torchrl_csac.objectives.csac.__file__).parent.glob("*.py")
+    offenders = [p.name for p in sources if re.search(r"torchrl\._|from torchrl import _", p.read_text())]
+    assert not offenders
 
 
 def test_direct_critic_passes_are_skipped_for_a_critic_that_is_not_one_plain_module():
     qvalue = make_qvalue()
     sequential = TensorDictSequential(qvalue)
     loss = CSACLoss(make_actor(), sequential)
-    assert loss._direct_critic is None
+    assert isinstance(loss._critic_pass, TensorDictCriticPass)
     loss.make_value_estimator(gamma=0.9)
     assert torch.isfinite(loss(make_batch(8))["loss_qvalue"])
 
@@ -330,13 +359,11 @@ def test_a_state_action_value_key_the_critic_does_not_write_raises_keyerror_nami
 def test_direct_policy_passes_are_skipped_when_the_distribution_transforms_its_loc():
     actor = make_actor()
     actor.module[-1].distribution_kwargs["tanh_loc"] = True
-    assert CSACLoss(actor, make_qvalue())._direct_actor is None
+    assert isinstance(CSACLoss(actor, make_qvalue())._actor_pass, TensorDictActorPass)
 
 
 @pytest.mark.parametrize("prior_shape", [(6, 3), (1, 3)], ids=["same-shape", "broadcast-prior"])
 def test_closed_form_kl_and_its_hand_written_gradient_match_torch_distributions(prior_shape):
-    from torchrl_csac.csac import _exact_kl, _NormalKL
-
     gen = torch.Generator().manual_seed(0)
     loc = torch.randn(6, 3, generator=gen, dtype=torch.double, requires_grad=True)
     scale = (torch.rand(6, 3, generator=gen, dtype=torch.double) + 0.2).requires_grad_()
@@ -740,5 +767,5 @@ def test_missing_tensordict_key_raises_keyerror_naming_it():
 
 
 def test_docstring_example_runs():
-    result = doctest.testmod(torchrl_csac.csac, optionflags=doctest.ELLIPSIS)
+    result = doctest.testmod(torchrl_csac.objectives.csac, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
