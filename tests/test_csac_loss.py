@@ -127,7 +127,7 @@ def test_beta_zero_reproduces_sacloss_outputs_and_gradients_exactly(kl_estimator
 @pytest.mark.parametrize("kl_estimator", ["exact", "sample"])
 def test_every_term_matches_an_independent_computation(kl_estimator):
     gamma, beta, alpha = 0.9, 0.2, 0.3
-    loss = make_loss(beta=beta, alpha_init=alpha, kl_estimator=kl_estimator, target_kl=0.05)
+    loss = make_loss(beta=beta, alpha_init=alpha, kl_estimator=kl_estimator, target_kl=0.05, loss_function="l2")
     perturb_prior(loss)
     with torch.no_grad():  # distinct target critics, as after some SoftUpdate steps
         loss.target_qvalue_network_params.apply_(lambda t: t.add_(0.1 * torch.randn_like(t)))
@@ -734,7 +734,6 @@ def test_compiled_forward_matches_eager():
         ({"prior_period": 0}, "prior_period must be an integer >= 1"),
         ({"kl_estimator": "mc"}, "kl_estimator must be one of ('exact', 'sample')"),
         ({"loss_function": "huber"}, "loss_function must be one of ('l1', 'l2', 'smooth_l1')"),
-        ({"skip_done_states": True}, "skip_done_states=True is not supported"),
     ],
 )
 def test_bad_arguments_fail_with_one_line_naming_them(kwargs, message):

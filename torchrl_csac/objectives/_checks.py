@@ -64,10 +64,25 @@ def _check_policy(actor_network, action_spec, kl_estimator, weighs_kl: bool) -> 
     return reason is None
 
 
-def _check_keys(tensordict: TensorDictBase, in_keys: list[NestedKey]) -> None:
-    present = set(tensordict.keys(include_nested=True))  # inner nodes too: a composite action is one
-    missing = [unravel_key(key) for key in in_keys if unravel_key(key) not in present]
+def _check_keys(tensordict: TensorDictBase, in_keys: list[NestedKey], actor_network) -> None:
+    present = set(map(_as_tuple, tensordict.keys(include_nested=True)))  # inner nodes too: a composite action
+    internal = _written_inside(actor_network)
+    missing = [key for key in map(_as_tuple, in_keys) if key not in present and key[key[0] == "next":] not in internal]
     if missing:
         raise KeyError(
-            f"CSACLoss input is missing {missing[0]}; it needs {', '.join(sorted(map(str, in_keys)))}."
+            f"CSACLoss input is missing {unravel_key(missing[0])}; it needs {', '.join(sorted(map(str, in_keys)))}."
         )
+
+
+def _written_inside(actor_network) -> set[tuple]:
+    """The actor's inputs that one of its own modules writes: a composite actor reads its
+    parameters as one node (``"params"``) written leaf by leaf, which TorchRL still lists as an
+    input of the actor, and so of the loss."""
+    written = [_as_tuple(key) for module in actor_network.modules() for key in getattr(module, "out_keys", ())]
+    reads = map(_as_tuple, actor_network.in_keys)
+    return {key for key in reads if any(out[: len(key)] == key for out in written)}
+
+
+def _as_tuple(key: NestedKey) -> tuple:
+    key = unravel_key(key)
+    return key if isinstance(key, tuple) else (key,)

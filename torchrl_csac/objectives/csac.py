@@ -165,9 +165,6 @@ class CSACLoss(SACLoss):
         _check_arguments(beta=beta, target_kl=target_kl, prior_update=prior_update, prior_tau=prior_tau,
                          prior_period=prior_period, kl_estimator=kl_estimator, value_network=value_network)
         computes_kl = _check_policy(actor_network, kwargs.get("action_spec"), kl_estimator, weighs_kl=beta > 0)
-        kwargs.setdefault("loss_function", "l2")
-        if kwargs.get("skip_done_states", False):
-            raise ValueError("skip_done_states=True is not supported by CSACLoss; allowed: False.")
         super().__init__(actor_network, qvalue_network, **kwargs)
         _check_loss_function(self.loss_function)
         self._computes_kl = computes_kl
@@ -307,7 +304,7 @@ class CSACLoss(SACLoss):
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not torch.compiler.is_compiling():
-            _check_keys(tensordict, self.in_keys)
+            _check_keys(tensordict, self.in_keys, self.actor_network)
         self._advance_prior()
         prior, next_prior = self._prior_pass(tensordict)
         loss_qvalue, value_metadata = self.qvalue_v2_loss(tensordict, next_prior)
