@@ -20,7 +20,7 @@ worker() {
     done < "$QUEUE"
     [ -z "$picked" ] && return 0
     # Never more than $JOBS training processes on the machine, whoever started them.
-    while [ "$(pgrep -fc 'recipes/train.py|benchmarks/plain_sac.py')" -ge "$JOBS" ]; do sleep 20; done
+    while [ "$(pgrep -fc 'runs/sample_efficiency/')" -ge "$JOBS" ]; do sleep 20; done
     dir=$RUNS_DIR/$picked
     rm -rf "$dir"
     if [ "$kind" = plain ]; then
