@@ -2,9 +2,9 @@
 # Every group below is a folder of conf/; pick an option with e.g. `loss=sac env=hopper`,
 # change a value with e.g. `loss.beta=0.1`. Values are validated before anything is built.
 defaults:
-  - env: halfcheetah          # halfcheetah | hopper | walker2d | ant | pendulum
+  - env: halfcheetah          # halfcheetah | hopper | walker2d | ant | pendulum | pandareach | pandareach_dense | quadx_waypoints
   - loss: csac                # csac | sac | td3
-  - collector: single         # single | multi_sync | multi_async
+  - collector: single         # single | multi_sync | multi_async | ray
   - replay_buffer: tensor     # tensor | memmap | prioritized
   - optim: adam
   - network: mlp

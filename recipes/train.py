@@ -8,7 +8,7 @@ one update per env step after 5000 random frames. Everything is a Hydra override
     python recipes/train.py resume=outputs/.../checkpoints
     python recipes/train.py -m loss.beta=0,0.01,0.1 seed=0,1,2
 
-The loop (explicit rather than TorchRL's SACTrainer; see recipes/README.md for why):
+The loop (explicit rather than TorchRL's SACTrainer; docs/recipe.md says why):
 
     for batch in collector:                       # env steps with the exploration policy
         replay_buffer.extend(batch)
