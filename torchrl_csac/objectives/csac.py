@@ -134,14 +134,11 @@ class CSACLoss(SACLoss):
             action (NestedKey): the action. Defaults to ``"action"``.
             state_action_value (NestedKey): the critics' output. Defaults to ``"state_action_value"``.
             log_prob (NestedKey): the actor's log-probability. Defaults to the actor's own key.
-            priority (NestedKey): where the TD error is written for prioritized replay.
-                Defaults to ``"td_error"``.
-            priority_weight (NestedKey): importance weights from a prioritized sampler.
-                Defaults to ``"priority_weight"``.
+            priority (NestedKey): where the TD error is written for prioritized replay. Defaults to ``"td_error"``.
+            priority_weight (NestedKey): a prioritized sampler's weights. Defaults to ``"priority_weight"``.
             reward, done, terminated (NestedKey): read under ``"next"`` by the value estimator.
                 Default to ``"reward"``, ``"done"``, ``"terminated"``.
-            value (NestedKey): the next-state value handed to the value estimator.
-                Defaults to ``"state_value"``.
+            value (NestedKey): the next-state value handed to the value estimator. Defaults to ``"state_value"``.
         """
 
     default_keys = _AcceptedKeys
@@ -169,17 +166,8 @@ class CSACLoss(SACLoss):
         _check_loss_function(self.loss_function)
         self._computes_kl = computes_kl
         self._actor_pass = actor_pass(self.actor_network)
-        self.prior_update, self.prior_period, self.kl_estimator = prior_update, prior_period, kl_estimator
-        self.prior_actor_network_params = TensorDictParams(self.actor_network_params.data.clone(), no_convert=True)
-        device = self.log_alpha.device
-        self.register_buffer("prior_tau", torch.tensor(prior_tau, device=device))
-        self.register_buffer("prior_updates", torch.zeros((), dtype=torch.long, device=device))
-        self.adaptive_beta = target_kl is not None
-        if self.adaptive_beta:
-            self.log_beta = torch.nn.Parameter(torch.tensor(math.log(beta), device=device))
-            self.register_buffer("target_kl", torch.tensor(float(target_kl), device=device))
-        else:
-            self.register_buffer("beta", torch.tensor(float(beta), device=device))
+        self.kl_estimator = kl_estimator
+        self._init_prior(beta, target_kl, prior_update, prior_tau, prior_period)
 
     def _make_vmap(self) -> None:
         super()._make_vmap()  # SACLoss calls this again when the vmap randomness changes
@@ -202,6 +190,21 @@ class CSACLoss(SACLoss):
         self._out_keys = values
 
     # ---------------------------------------------------------------- the prior policy π₀
+    def _init_prior(self, beta, target_kl, prior_update, prior_tau, prior_period) -> None:
+        """π₀ starts as a copy of the actor; its schedule's state and β are buffers (or ``log β``
+        a parameter), so that they move with the loss and are saved in its state dict."""
+        self.prior_update, self.prior_period = prior_update, prior_period
+        self.prior_actor_network_params = TensorDictParams(self.actor_network_params.data.clone(), no_convert=True)
+        device = self.log_alpha.device
+        self.register_buffer("prior_tau", torch.tensor(prior_tau, device=device))
+        self.register_buffer("prior_updates", torch.zeros((), dtype=torch.long, device=device))
+        self.adaptive_beta = target_kl is not None
+        if self.adaptive_beta:
+            self.log_beta = torch.nn.Parameter(torch.tensor(math.log(beta), device=device))
+            self.register_buffer("target_kl", torch.tensor(float(target_kl), device=device))
+        else:
+            self.register_buffer("beta", torch.tensor(float(beta), device=device))
+
     @torch.no_grad()
     def update_prior(self, weight: float | Tensor = 1.0) -> None:
         """Move the prior towards the actor: ``prior <- (1 - weight) * prior + weight * actor``.
@@ -309,10 +312,15 @@ class CSACLoss(SACLoss):
         prior, next_prior = self._prior_pass(tensordict)
         loss_qvalue, value_metadata = self.qvalue_v2_loss(tensordict, next_prior)
         loss_actor, actor_metadata = self.actor_loss(tensordict, prior)
+        return self._output(tensordict, loss_qvalue, value_metadata["td_error"], loss_actor, actor_metadata)
+
+    def _output(self, tensordict, loss_qvalue, td_error, loss_actor, actor_metadata) -> TensorDictBase:
+        """SACLoss's output (α's loss from the actor's log-prob, the TD error written for
+        prioritized replay), plus β's loss and the KL and β metrics."""
         log_prob, kl = actor_metadata["log_prob"], actor_metadata["kl"]
         weights = self._maybe_get_priority_weight(tensordict)
         loss_alpha = self._reduce_loss(self._alpha_loss(log_prob), tensordict=tensordict, weights=weights)
-        tensordict.set(self.tensor_keys.priority, value_metadata["td_error"])
+        tensordict.set(self.tensor_keys.priority, td_error)
         out = {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha}
         if self.adaptive_beta:
             out["loss_beta"], _ = self.beta_loss(kl, tensordict)

@@ -21,7 +21,7 @@ from torch import Tensor
 from torchrl.modules.distributions import Delta, IndependentNormal, TanhDelta, TanhNormal, has_analytic_kl
 from torchrl.objectives.sac import compute_rsample_log_prob
 
-__all__ = ["rsample_with_kl", "missing_kl"]
+__all__ = ["categorical_kl", "missing_kl", "rsample_with_kl"]
 
 # Policy classes whose pre-squash law is a Normal: the closed form below applies.
 CLOSED_FORM_POLICIES = (TanhNormal, IndependentNormal, D.Normal)
@@ -120,6 +120,15 @@ def _unwrap(factory) -> tuple:
         keywords = {**factory.keywords, **keywords}
         factory = factory.func
     return factory, keywords
+
+
+def categorical_kl(probs: Tensor, log_probs: Tensor, prior_log_probs: Tensor) -> Tensor:
+    """KL(π‖π₀) between two categorical policies over the last dim: ``Σ_a π(a) (log π(a) − log π₀(a))``.
+
+    An action π never takes adds nothing, with a zero gradient (not ``0 · ∞``).
+    """
+    log_ratio = torch.where(probs > 0, log_probs - prior_log_probs, 0.0)
+    return (probs * log_ratio).sum(-1)
 
 
 def _pre_squash(dist: D.Distribution) -> D.Distribution:
