@@ -65,12 +65,14 @@ def _check_policy(actor_network, action_spec, kl_estimator, weighs_kl: bool) -> 
 
 
 def _check_keys(tensordict: TensorDictBase, in_keys: list[NestedKey], actor_network) -> None:
-    present = set(map(_as_tuple, tensordict.keys(include_nested=True)))  # inner nodes too: a composite action
-    internal = _written_inside(actor_network)
-    missing = [key for key in map(_as_tuple, in_keys) if key not in present and key[key[0] == "next":] not in internal]
+    present = set(tensordict.keys(include_nested=True))  # inner nodes too: a composite action is one
+    missing = [key for key in map(unravel_key, in_keys) if key not in present]
+    if missing:  # only then: the actor's own intermediate keys are not inputs
+        internal = _written_inside(actor_network)
+        missing = [key for key in missing if _as_tuple(key)[_as_tuple(key)[0] == "next":] not in internal]
     if missing:
         raise KeyError(
-            f"CSACLoss input is missing {unravel_key(missing[0])}; it needs {', '.join(sorted(map(str, in_keys)))}."
+            f"CSACLoss input is missing {missing[0]}; it needs {', '.join(sorted(map(str, in_keys)))}."
         )
 
 
