@@ -60,7 +60,7 @@ def make_loss(
     """Build the loss module named by ``loss_cfg["name"]`` and its target-critic updater."""
     name = loss_cfg["name"]
     if name == "csac":
-        from torchrl_csac.csac import CSACLoss
+        from torchrl_csac import CSACLoss
 
         loss = CSACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _CSAC_KWARGS))
     elif name == "sac":

@@ -18,7 +18,7 @@ __all__ = ["CSACLossConfig", "register_configs"]
 
 def _make_csac_loss(*args, **kwargs):
     """Factory behind ``CSACLossConfig`` (mirrors TorchRL's ``_make_sac_loss``)."""
-    from torchrl_csac.csac import CSACLoss
+    from torchrl_csac import CSACLoss
 
     gamma = kwargs.pop("gamma", None)
     for key in ("discrete", "action_space", "num_actions", "target_entropy_weight"):
@@ -39,7 +39,6 @@ def _make_csac_loss(*args, **kwargs):
 class CSACLossConfig(SACLossConfig):
     """Hydra config for :class:`torchrl_csac.CSACLoss`: every ``SACLoss`` field plus CSAC's."""
 
-    loss_function: str = "l2"
     beta: float = 0.01
     target_kl: float | None = None
     prior_update: str = "soft"
