@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import doctest
 import math
+import re
 
 import pytest
 import torch
@@ -179,6 +180,60 @@ def test_bad_arguments_fail_with_one_line_naming_them():
     with pytest.raises(ValueError) as err:
         make_loss(beta=-1.0)
     assert "beta must be >= 0" in str(err.value) and "\n" not in str(err.value)
+
+
+def bad_batch(space, **changes):
+    batch = make_batch(8, space)
+    for key, value in changes.items():
+        batch[key] = value(batch[key]) if callable(value) else value
+    return batch
+
+
+@pytest.mark.parametrize(
+    "space, batch, error, message",
+    [
+        ("one-hot", lambda: make_batch(8)[:0], ValueError, "DiscreteCSACLoss got an empty batch (batch size [0])"),
+        ("one-hot", lambda: bad_batch("one-hot", action=lambda a: a[:, :3]), ValueError,
+         f"input 'action' has shape [8, 3]: a one-hot action's last dim should be num_actions={N_ACT}"),
+        ("one-hot", lambda: bad_batch("one-hot", action=torch.zeros(8, dtype=torch.long)), ValueError,
+         "input 'action' has shape [8]: a one-hot action"),
+        ("categorical", lambda: bad_batch("categorical", action=OneHot(N_ACT).rand((8,))), ValueError,
+         "input 'action' has shape [8, 5]: a categorical action is one index per sample, of shape [8] or [8, 1]"),
+        ("categorical", lambda: bad_batch("categorical", action=lambda a: a.float()), TypeError,
+         "input 'action' is torch.float32: a categorical action is a torch.int64 index"),
+        ("categorical", lambda: bad_batch("categorical", observation=lambda o: o.double()), TypeError,
+         "input 'observation' is torch.float64 but the actor's parameters are torch.float32"),
+        ("one-hot", lambda: bad_batch("one-hot", next=lambda n: n.set("observation", n["observation"].double())),
+         TypeError, "input ('next', 'observation') is torch.float64 but the actor's parameters are torch.float32"),
+    ],
+)
+def test_a_bad_batch_fails_in_one_line_naming_the_key_and_what_was_expected(space, batch, error, message):
+    loss = make_loss(space)
+    with pytest.raises(error, match=re.escape(message)) as err:
+        loss(batch())
+    assert "\n" not in str(err.value) and loss.prior_updates == 0
+
+
+@pytest.mark.parametrize("space", list(SPACES))
+def test_a_good_batch_passes_the_input_check_in_every_accepted_shape(space):
+    loss = make_loss(space)
+    loss(make_batch(8, space))
+    if space == "categorical":  # an index per sample with a trailing dim
+        loss(bad_batch(space, action=lambda a: a.unsqueeze(-1)))
+    actor, qvalue = make_nets(space)  # num_actions read from the actor's spec when not given
+    unsized = DiscreteCSACLoss(actor, qvalue, action_space=space, target_entropy=0.5)
+    unsized.make_value_estimator(gamma=0.9)
+    unsized(make_batch(8, space))
+    if space == "one-hot":
+        with pytest.raises(ValueError, match=f"num_actions={N_ACT}"):
+            unsized(bad_batch(space, action=lambda a: a[:, :2]))
+
+
+def test_a_missing_key_is_named_with_the_loss_class():
+    batch = make_batch(8)
+    del batch["next", "reward"]
+    with pytest.raises(KeyError, match=r"DiscreteCSACLoss input is missing \('next', 'reward'\)"):
+        make_loss()(batch)
 
 
 def test_docstring_example_runs():

@@ -13,7 +13,13 @@ from torch import Tensor
 from torchrl.objectives.sac import SACLoss, compute_rsample_log_prob
 from torchrl.objectives.utils import distance_loss
 
-from torchrl_csac.objectives._checks import _check_arguments, _check_keys, _check_loss_function, _check_policy
+from torchrl_csac.objectives._checks import (
+    _check_action_shape,
+    _check_arguments,
+    _check_inputs,
+    _check_loss_function,
+    _check_policy,
+)
 from torchrl_csac.objectives._fast_paths import actor_pass, critic_pass
 from torchrl_csac.objectives.kl import rsample_with_kl
 
@@ -89,6 +95,11 @@ class CSACLoss(SACLoss):
     The output holds ``loss_actor``, ``loss_qvalue``, ``loss_alpha`` (and ``loss_beta`` when
     :math:`\beta` adapts), whose sum is the full objective, and the detached metrics ``alpha``,
     ``entropy``, ``beta`` and ``kl`` (mean KL at the sampled states; absent for a policy without one).
+
+    Outside ``torch.compile``, ``forward`` first checks the batch's layout (keys, shapes, dtypes;
+    once per layout) and refuses, in one line naming the key, a missing key, an empty batch, an
+    action whose shape is not the action spec's and a floating-point input whose dtype is not the
+    networks'.
 
     Examples:
         >>> import torch
@@ -307,12 +318,16 @@ class CSACLoss(SACLoss):
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not torch.compiler.is_compiling():
-            _check_keys(tensordict, self.in_keys, self.actor_network)
+            _check_inputs(self, tensordict, self._check_action)
         self._advance_prior()
         prior, next_prior = self._prior_pass(tensordict)
         loss_qvalue, value_metadata = self.qvalue_v2_loss(tensordict, next_prior)
         loss_actor, actor_metadata = self.actor_loss(tensordict, prior)
         return self._output(tensordict, loss_qvalue, value_metadata["td_error"], loss_actor, actor_metadata)
+
+    def _check_action(self, tensordict: TensorDictBase, name: str) -> None:
+        spec = self._action_spec if self._action_spec is not None else getattr(self.actor_network, "spec", None)
+        _check_action_shape(tensordict, name, self.tensor_keys.action, spec)
 
     def _output(self, tensordict, loss_qvalue, td_error, loss_actor, actor_metadata) -> TensorDictBase:
         """SACLoss's output (α's loss from the actor's log-prob, the TD error written for

@@ -9,7 +9,13 @@ from torch import Tensor
 from torchrl.objectives.sac import DiscreteSACLoss
 from torchrl.objectives.utils import distance_loss
 
-from torchrl_csac.objectives._checks import _check_arguments, _check_keys, _check_loss_function
+from torchrl_csac.objectives._checks import (
+    _action_event_shapes,
+    _check_arguments,
+    _check_discrete_action,
+    _check_inputs,
+    _check_loss_function,
+)
 from torchrl_csac.objectives._fast_paths import TensorDictActorPass, critic_pass
 from torchrl_csac.objectives.csac import CSACLoss, _fill
 from torchrl_csac.objectives.kl import categorical_kl
@@ -57,6 +63,9 @@ class DiscreteCSACLoss(DiscreteSACLoss):
 
     The output holds ``loss_actor``, ``loss_qvalue``, ``loss_alpha`` (and ``loss_beta``) and the
     metrics ``alpha``, ``entropy``, ``kl`` and ``beta``.
+
+    A batch is checked as by :class:`~torchrl_csac.CSACLoss`; its action must be one-hot over
+    ``num_actions`` (``action_space="one-hot"``) or an int64 index per sample (``"categorical"``).
 
     Examples:
         >>> import torch
@@ -118,6 +127,7 @@ class DiscreteCSACLoss(DiscreteSACLoss):
         super().__init__(actor_network, qvalue_network, **kwargs)
         _check_loss_function(self.loss_function)
         self._actor_pass = TensorDictActorPass(self.actor_network)
+        self._num_actions = kwargs.get("num_actions")
         self._init_prior(beta, target_kl, prior_update, prior_tau, prior_period)
 
     def _make_vmap(self) -> None:
@@ -177,10 +187,17 @@ class DiscreteCSACLoss(DiscreteSACLoss):
         loss = self._reduce_loss(loss, tensordict=tensordict, weights=self._maybe_get_priority_weight(tensordict))
         return loss, {"td_error": (value - target).abs().detach().max(0)[0]}
 
+    def _check_action(self, tensordict: TensorDictBase, name: str) -> None:
+        num_actions = self._num_actions
+        if num_actions is None and self.action_space == "one_hot":  # the actor's one-hot spec tells it
+            shape = _action_event_shapes(getattr(self.actor_network, "spec", None), self.tensor_keys.action)
+            num_actions = next((s[-1] for s in shape.values() if len(s)), None)
+        _check_discrete_action(tensordict, name, self.tensor_keys.action, self.action_space, num_actions)
+
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not torch.compiler.is_compiling():
-            _check_keys(tensordict, self.in_keys, self.actor_network)
+            _check_inputs(self, tensordict, self._check_action)
         self._advance_prior()
         prior, next_prior = self._prior_pass(tensordict)
         loss_qvalue, value_metadata = self.qvalue_loss(tensordict, next_prior)
