@@ -9,8 +9,8 @@ pass inside a SAC update):
 * ``- prior pass``: π₀'s loc/scale over [s; s'] computed once and reused (the pass's cost);
 * ``- prior update``: π₀ is not moved towards the actor (the soft schedule's lerp);
 * ``- KL``: the KL term is zero (no KL forward or backward);
-* ``- key check``: the start-up check of the input keys is skipped;
-* ``- hand-off``: π₀'s loc/scale are not put into the batch copy the terms read.
+* ``- key check``: the check of the inputs at the start of ``forward`` (their keys, and the shapes
+  and dtypes of a batch layout not seen before) is skipped.
 
 The last row does what SAC does plus CSAC's forward structure, with CSAC's own policy and critic
 passes run on tensors (``DirectActorPass``, ``DirectCriticPass``); SACLoss is timed in the same rounds.
@@ -57,21 +57,16 @@ class NoKL(NoPriorUpdate):
 
 class NoKeyCheck(NoKL):
     def forward(self, tensordict):
-        check, csac._check_keys = csac._check_keys, lambda *args: None
+        check, csac._check_inputs = csac._check_inputs, lambda *args: None
         try:
             return super().forward(tensordict)
         finally:
-            csac._check_keys = check
-
-
-class NoHandOff(NoKeyCheck):
-    def _attach_prior(self, tensordict):
-        return tensordict
+            csac._check_inputs = check
 
 
 ROWS = {
     "CSACLoss": CSACLoss, "- prior pass": NoPriorPass, "- prior update": NoPriorUpdate, "- KL": NoKL,
-    "- key check": NoKeyCheck, "- hand-off": NoHandOff, "SACLoss": SACLoss,
+    "- key check": NoKeyCheck, "SACLoss": SACLoss,
 }
 
 
@@ -87,7 +82,8 @@ def main():
           f"medians over {args.repeats} interleaved repeats of {args.updates} updates")
     for threads in (1, 2):
         torch.set_num_threads(threads)
-        updates = {name: make_update(cls, compiled=False, loop_critics=args.loop_critics)[0] for name, cls in ROWS.items()}
+        updates = {name: make_update(cls, compiled=False, loop_critics=args.loop_critics)[0]
+                   for name, cls in ROWS.items()}
         for update in updates.values():
             time_updates(update, batch, 10)
         times = {name: [] for name in updates}

@@ -67,7 +67,8 @@ def main():
                     times[name].append(time_updates(update, batch, args.updates) * 1e3)
             sac, stacked, vmap = (statistics.median(times[name]) for name in ("SAC", "stacked", "vmap"))
             mode = "compiled" if compiled else "eager"
-            print(f"{mode:<10}{threads:>8}{sac:>9.2f}{stacked:>12.2f}{vmap:>9.2f}{stacked / sac:>13.3f}{vmap / sac:>10.3f}")
+            print(f"{mode:<10}{threads:>8}{sac:>9.2f}{stacked:>12.2f}{vmap:>9.2f}"
+                  f"{stacked / sac:>13.3f}{vmap / sac:>10.3f}")
 
 
 if __name__ == "__main__":
