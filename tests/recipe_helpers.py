@@ -1,6 +1,8 @@
-"""Helpers for the recipe tests: run ``recipes/train.py`` in a subprocess with tiny budgets."""
+"""Helpers for the recipe tests: tiny training runs of ``recipes/train.py``, in this process
+(``train_in_process``) or through the real command line in a subprocess (``run_train``)."""
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -35,7 +37,7 @@ def env() -> dict:
 
 
 def run_train(run_dir: Path, *overrides: str, timeout: float = 240, check: bool = True, cwd=None):
-    """Run the recipe; return the CompletedProcess (stdout and stderr as text)."""
+    """Run the recipe's command line; return the CompletedProcess (stdout and stderr as text)."""
     cmd = [sys.executable, str(TRAIN), *overrides, f"hydra.run.dir={run_dir}"]
     proc = subprocess.run(
         cmd, cwd=cwd or run_dir.parent, env=env(), capture_output=True, text=True, timeout=timeout
@@ -43,6 +45,43 @@ def run_train(run_dir: Path, *overrides: str, timeout: float = 240, check: bool 
     if check and proc.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-4000:]}")
     return proc
+
+
+def train_module():
+    """``recipes/train.py`` as a module, imported once from its file (``recipes`` is no package)."""
+    if "train" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("train", TRAIN)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["train"] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules["train"]
+            raise
+    return sys.modules["train"]
+
+
+def train_in_process(run_dir: Path, *overrides: str) -> dict:
+    """Train as the command line ``recipes/train.py OVERRIDES hydra.run.dir=RUN_DIR`` does, in this
+    process: the config composed with Hydra's compose API, validated, then the recipe's ``train``.
+    Returns ``train``'s summary; ``train``'s exceptions propagate (the command line turns them into
+    one line and exit status 1). What only the command line does (Hydra's run folder files, the
+    start-up checks, ``resume=``) goes through ``run_train``."""
+    import torch
+    from omegaconf import OmegaConf
+
+    from torchrl_csac.recipe.config import validate
+
+    cfg = compose(*overrides)
+    assert not cfg.resume, "resume= is the command line's: use run_train"
+    plain = validate(cfg)
+    Path(run_dir).mkdir(parents=True, exist_ok=True)  # Hydra creates the run folder
+    threads = torch.get_num_threads()  # train() applies the recipe's `threads`: keep this process's
+    try:
+        # saved with the checkpoints as the command line saves it: as composed, unresolved
+        return train_module().train(plain, run_dir=str(run_dir), saved_cfg=OmegaConf.to_container(cfg, resolve=False))
+    finally:
+        torch.set_num_threads(threads)
 
 
 def csv_scalar(run_dir: Path, name: str) -> list[tuple[int, float]]:
@@ -58,7 +97,8 @@ def csv_scalar(run_dir: Path, name: str) -> list[tuple[int, float]]:
 def compose(*overrides: str, return_hydra: bool = False):
     """Compose the recipe config with Hydra's compose API (no run, no env built); with
     ``return_hydra``, the ``hydra`` node (launcher, sweeper) is kept."""
-    from hydra import compose as _compose, initialize_config_dir
+    from hydra import compose as _compose
+    from hydra import initialize_config_dir
 
     with initialize_config_dir(str(CONF), version_base="1.3"):
         return _compose("config", overrides=list(overrides), return_hydra_config=return_hydra)

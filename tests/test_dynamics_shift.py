@@ -53,7 +53,7 @@ def _original_friction():
         env.close()
 
 
-def test_schedule():
+def test_friction_scale_steps_or_ramps_from_the_configured_frame():
     assert friction_scale_at(99, 100, 2.5) == 1.0
     assert friction_scale_at(100, 100, 2.5) == 2.5
     assert friction_scale_at(10**9, 100, 2.5) == 2.5
@@ -93,7 +93,7 @@ def test_specs_and_step_change_at_the_right_frame():
         env.close()
 
 
-def test_ramp_and_columns_in_a_rollout():
+def test_ramp_scales_only_the_chosen_friction_columns():
     base = _original_friction()
     env = _env(at_frames=5, friction_scale=3.0, ramp_frames=4, columns=(0,))
     try:
@@ -108,7 +108,7 @@ def test_ramp_and_columns_in_a_rollout():
         env.close()
 
 
-def test_never_shift_logs_ones():
+def test_no_shift_frame_keeps_and_logs_the_original_friction():
     env = _env(at_frames=None)
     try:
         rollout = env.rollout(5)
@@ -118,7 +118,7 @@ def test_never_shift_logs_ones():
 
 
 @pytest.mark.parametrize("kind", ["shared", "tensor"])
-def test_shared_counter_and_eval_env(kind):
+def test_shared_counter_counts_training_frames_and_not_evaluation_frames(kind):
     counter = make_frame_counter() if kind == "shared" else torch.zeros((), dtype=torch.int64)
     train_a = _env(at_frames=6, friction_scale=2.0, frame_counter=counter)
     train_b = _env(at_frames=6, friction_scale=2.0, frame_counter=counter)
@@ -155,7 +155,7 @@ def test_copies_share_the_counter_not_the_model():
     assert shift.frames == 0
 
 
-def test_config_helpers():
+def test_add_friction_shift_from_a_config_section_and_none_for_no_shift():
     env = add_friction_shift(_gym_env(), {"at_frames": 2, "friction_scale": 2.5, "ramp_frames": 0})
     try:
         rollout = env.rollout(4)

@@ -1,5 +1,5 @@
-"""Config groups compose, values are validated before anything is built, and ``loss=csac`` is in
-TorchRL's ConfigStore."""
+"""Config groups compose, values are validated before anything is built (the command line exits
+with one line), and ``loss=csac`` is in TorchRL's ConfigStore."""
 from __future__ import annotations
 
 import subprocess
@@ -8,13 +8,13 @@ import sys
 import pytest
 from recipe_helpers import CONF, ROOT, TRAIN, compose, env
 
-from torchrl_csac.recipe.config import ConfigError, validate
+from torchrl_csac.recipe.config import AUTO_COMPILE_MIN_FRAMES, ConfigError, validate
 from torchrl_csac.recipe.distributed import ray_available
 
 GROUPS = sorted(p.name for p in CONF.iterdir() if p.is_dir())
 
 
-def test_config_has_the_issue_groups():
+def test_config_has_every_section_and_the_compile_options():
     cfg = compose()
     for key in ("env", "loss", "collector", "replay_buffer", "optim", "network", "logger", "eval",
                 "seed", "device", "total_frames", "compile"):
@@ -22,7 +22,10 @@ def test_config_has_the_issue_groups():
     assert set(cfg.compile) == {"enabled", "mode", "cudagraphs", "module_guards"}
 
 
-def test_defaults_are_the_seeds_hyperparameters():
+def test_defaults_are_csac_on_halfcheetah_v4_with_the_usual_sac_hyperparameters():
+    """2x256 MLPs, Adam 3e-4 for actor and critics, batch 256 from a 1e6 replay, gamma 0.99,
+    target smoothing 0.995, one update per env step after random warm-up frames; a default run
+    (1e6 frames) is long enough for ``compile.enabled=auto`` to compile its update."""
     cfg = validate(compose())
     assert (cfg["env"]["task"], cfg["env"]["version"], cfg["loss"]["name"]) == ("HalfCheetah", "v4", "csac")
     assert cfg["network"]["hidden_sizes"] == [256, 256]
@@ -30,7 +33,16 @@ def test_defaults_are_the_seeds_hyperparameters():
     assert cfg["replay_buffer"]["batch_size"] == 256 and cfg["replay_buffer"]["size"] == 1_000_000
     assert cfg["loss"]["gamma"] == 0.99 and cfg["loss"]["target_update_eps"] == 0.995
     assert cfg["collector"]["utd_ratio"] == 1.0 and cfg["collector"]["init_random_frames"] > 0
-    assert cfg["compile"]["enabled"] is False
+    assert compose().compile.enabled == "auto" and cfg["compile"]["enabled"] is True
+
+
+@pytest.mark.parametrize("learning_frames,compiled",
+                         [(AUTO_COMPILE_MIN_FRAMES - 1, False), (AUTO_COMPILE_MIN_FRAMES, True)])
+def test_compile_auto_compiles_only_runs_that_learn_long_enough(learning_frames, compiled):
+    """``compile.enabled=auto`` counts the frames after the random warm-up."""
+    cfg = validate(compose("env=pendulum", "collector.init_random_frames=1000",
+                           f"total_frames={1000 + learning_frames}"))
+    assert cfg["compile"]["enabled"] is compiled
 
 
 @pytest.mark.parametrize(
@@ -53,7 +65,7 @@ def test_every_group_option_composes_and_validates(group, option):
     validate(compose(*overrides))
 
 
-def test_v5_by_override():
+def test_env_version_override_selects_v5():
     assert validate(compose("env=hopper", "env.version=v5"))["env"]["version"] == "v5"
 
 
@@ -74,11 +86,14 @@ BAD = [
     ("logger.backend=wandb", "logger.backend", "'tensorboard', 'csv', 'none'"),
     ("seed=-3", "seed=-3", ">= 0"),
     ("total_frames=0", "total_frames=0", ">= 1"),
+    ("compile.enabled=maybe", "compile.enabled='maybe'", "'auto', true or false"),
     ("device=tpu", "device='tpu'", "'auto', 'cpu'"),
     ("compile.mode=fast", "compile.mode", "'default'"),
     ("compile.cudagraphs=true", "compile.cudagraphs", "device=cuda"),
-    ("compile.enabled=true loss.deactivate_vmap=true", "loss.deactivate_vmap=True", "false or null with compile.enabled"),
+    ("compile.enabled=true loss.deactivate_vmap=true", "loss.deactivate_vmap=True",
+     "false or null with compile.enabled"),
     ("env.version=v99", "HalfCheetah-v99", "HalfCheetah-v4"),
+    ("env=pendulum env.version=v0", "env.task/env.version='Pendulum-v0' is not a gymnasium environment", "Pendulum-v1"),
     ("eval.episodes=-1", "eval.episodes", ">= 0"),
     ("optim.lr_actor=0", "optim.lr_actor=0", "(0.0, inf)"),
     ("checkpoint.keep_last=0", "checkpoint.keep_last=0", ">= 1"),
@@ -89,14 +104,16 @@ BAD = [
 BAD_RAY = [
     ("collector=ray collector.ray.timeout_s=0", "collector.ray.timeout_s=0", "(0.0, inf)"),
     ("collector=ray collector.ray.sync=maybe", "collector.ray.sync='maybe'", "true or false"),
-    ("collector=ray collector.ray.address=auto env.shift.at_frames=1000", "collector.ray.address='auto'", "null with env.shift"),
+    ("collector=ray collector.ray.address=auto env.shift.at_frames=1000", "collector.ray.address='auto'",
+     "null with env.shift"),
     ("collector.type=ray", "collector.ray is missing", ""),
 ]
 
 
 @pytest.mark.parametrize(
     "override,key,allowed",
-    BAD + [pytest.param(*b, marks=pytest.mark.skipif(not ray_available(), reason="Ray is not installed")) for b in BAD_RAY],
+    BAD + [pytest.param(*b, marks=pytest.mark.skipif(not ray_available(), reason="Ray is not installed"))
+           for b in BAD_RAY],
     ids=[b[0] for b in BAD + BAD_RAY],
 )
 def test_bad_values_raise_one_line_naming_the_key(override, key, allowed):
@@ -111,31 +128,27 @@ def test_bad_values_raise_one_line_naming_the_key(override, key, allowed):
 def test_critic_loop_by_default_in_eager_and_vmap_when_compiled(loss):
     """``loss.deactivate_vmap=null`` loops over the critics in eager (faster on CPU) and vmaps them
     under torch.compile (TorchRL's loop makes the compiled update recompile at every step)."""
-    assert validate(compose(f"loss={loss}"))["loss"]["deactivate_vmap"] is True
+    assert validate(compose(f"loss={loss}", "compile.enabled=false"))["loss"]["deactivate_vmap"] is True
     assert validate(compose(f"loss={loss}", "compile.enabled=true"))["loss"]["deactivate_vmap"] is False
     assert validate(compose(f"loss={loss}", "loss.deactivate_vmap=false"))["loss"]["deactivate_vmap"] is False
 
 
-def test_bad_type_for_a_loss_option():
+def test_option_of_the_chosen_loss_is_validated():
+    """A key only one loss group has (TD3's ``policy_delay``) is checked like the common ones."""
     with pytest.raises(ConfigError, match=r"loss.policy_delay=0 is not allowed"):
         validate(compose("loss=td3", "loss.policy_delay=0"))
 
 
-@pytest.mark.parametrize(
-    "override,expected",
-    [
-        ("loss.prior_update=foo", "error: loss.prior_update='foo' is not allowed: expected one of 'soft', 'hard', 'step', 'manual'"),
-        ("env=pendulum env.version=v0", "error: env.task/env.version='Pendulum-v0' is not a gymnasium environment"),
-    ],
-)
-def test_train_fails_fast_with_one_line(tmp_path, override, expected):
-    """The recipe exits with status 2 and one line on stderr, before building anything."""
+def test_command_line_exits_2_with_one_line_on_a_bad_value_before_building_anything(tmp_path):
+    """A value ``validate`` refuses (every such message is pinned above, in-process): the command
+    line prints it as one ``error:`` line, without a traceback, and exits with status 2."""
     proc = subprocess.run(
-        [sys.executable, str(TRAIN), *override.split(), f"hydra.run.dir={tmp_path / 'run'}"],
+        [sys.executable, str(TRAIN), "loss.prior_update=foo", f"hydra.run.dir={tmp_path / 'run'}"],
         cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=120,
     )
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    expected = "error: loss.prior_update='foo' is not allowed: expected one of 'soft', 'hard', 'step', 'manual'"
     assert lines[-1].startswith(expected), lines
     assert not any("Traceback" in line for line in lines)
     assert not (tmp_path / "run" / "checkpoints").exists()

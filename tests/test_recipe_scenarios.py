@@ -1,8 +1,10 @@
-"""The recipe's robot tasks and the friction-shift scenario: short runs with their metrics logged."""
+"""The recipe's robot tasks and the friction-shift scenario: short runs with their metrics logged
+(the robot runs in this process; the friction shift's multi-process collector through the command
+line)."""
 from __future__ import annotations
 
 import pytest
-from recipe_helpers import compose, csv_scalar, run_train, TINY
+from recipe_helpers import TINY, compose, csv_scalar, run_train, train_in_process
 
 from torchrl_csac.recipe.config import ConfigError, validate
 
@@ -22,7 +24,8 @@ SHORT = [o for o in TINY if not o.startswith("env=")]
 def test_robot_task_trains_and_logs_its_episode_metrics(tmp_path, env, module, metrics):
     pytest.importorskip(module, reason=f"env={env} needs the robots extra (pip install -e '.[robots]')")
     run_dir = tmp_path / env
-    run_train(run_dir, f"env={env}", *SHORT, "eval.every_frames=400", "eval.episodes=2", timeout=400)
+    summary = train_in_process(run_dir, f"env={env}", *SHORT, "eval.every_frames=400", "eval.episodes=2")
+    assert summary["frames"] == 400 and summary["updates"] > 0
     for name in metrics:
         assert csv_scalar(run_dir, f"eval/{name}"), name
     assert csv_scalar(run_dir, "eval/return")

@@ -3,22 +3,20 @@ updates agree with eager ones, the compiled networks' ReLU is nn.ReLU's function
 from __future__ import annotations
 
 import copy
-import sys
 
 import pytest
 import torch
-from recipe_helpers import ROOT, compose
+from recipe_helpers import compose, train_in_process, train_module
 
+from torchrl_csac.modules import OpaqueReLU
 from torchrl_csac.recipe.collectors import make_collector, sync_weights
-from torchrl_csac.recipe.distributed import ray_available
 from torchrl_csac.recipe.config import validate
+from torchrl_csac.recipe.distributed import ray_available
 from torchrl_csac.recipe.envs import make_env
 from torchrl_csac.recipe.losses import compile_update, make_loss, make_optimizer
 from torchrl_csac.recipe.models import make_actor_critic
-from torchrl_csac.modules import OpaqueReLU
 
-sys.path.insert(0, str(ROOT / "recipes"))
-from train import make_update  # noqa: E402
+make_update = train_module().make_update
 
 PENDULUM = {"task": "Pendulum", "version": "v1", "max_episode_steps": 200, "kwargs": {}}
 SMALL_NET = {"hidden_sizes": [16, 16], "activation": "relu", "default_policy_scale": 1.0, "scale_lb": 1e-4}
@@ -37,7 +35,7 @@ def test_async_workers_receive_trained_weights(kind):
     actor, qvalue, policy = make_actor_critic(SMALL_NET, env)
     env.close()
     cfg = validate(compose("env=pendulum", f"collector={kind}", "collector.frames_per_batch=100",
-                           "network.hidden_sizes=[16,16]", "replay_buffer.size=10000",
+                           "compile.enabled=false", "network.hidden_sizes=[16,16]", "replay_buffer.size=10000",
                            "replay_buffer.batch_size=32"))
     loss, target_updater = make_loss(cfg["loss"], actor, qvalue)
     optimizer = make_optimizer(cfg["optim"], loss)
@@ -137,12 +135,10 @@ def test_opaque_relu_gives_relu_values_and_gradients_through_the_critic_ensemble
 
 @pytest.mark.timeout(300)
 def test_train_summary_splits_steady_state_frame_time_by_phase(tmp_path):
-    from train import train
-
     tiny = ["env=pendulum", "total_frames=600", "collector.init_random_frames=200",
             "collector.frames_per_batch=100", "network.hidden_sizes=[16,16]", "replay_buffer.batch_size=32",
             "logger=none", "eval=none", "checkpoint.every_frames=0", "progress_bar=false"]
-    summary = train(validate(compose(*tiny)), run_dir=str(tmp_path))
+    summary = train_in_process(tmp_path, *tiny)
     phases = summary["train_phase_ms"]
     assert {"collect", "sample", "update"} <= set(phases)
     assert all(phases[name] > 0 for name in ("collect", "sample", "update"))
@@ -152,8 +148,8 @@ def test_train_summary_splits_steady_state_frame_time_by_phase(tmp_path):
 
 def test_resumed_config_gains_keys_added_after_the_checkpoint_but_not_another_options_keys():
     from omegaconf import OmegaConf
-
     from recipe_helpers import CONF
+
     from torchrl_csac.recipe.checkpoint import complete_resumed_config
 
     # A SAC run's config as an older recipe saved it: no compile.module_guards yet.

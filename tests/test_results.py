@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import csv
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -192,7 +190,7 @@ def test_final_return_table_known_values(five_seeds):
     assert "| HalfCheetah-v4 | sac | 3 | 60,000 | 20.0 ± 10.0 | 20.0 [" in table
 
 
-def test_iqm_of_eight_and_last_k():
+def test_iqm_trims_a_quarter_at_each_end_and_final_return_averages_the_last_k():
     assert R.iqm_with_ci(np.arange(1, 9), reps=500)[0] == pytest.approx(4.5)  # mean(3, 4, 5, 6)
     iqm, lo, hi = R.iqm_with_ci([7.0])  # one seed: no interval
     assert iqm == 7.0 and math.isnan(lo) and math.isnan(hi)
@@ -255,18 +253,16 @@ def _load_cli():
     return cli
 
 
-def test_command_line_runs_and_from_csv(five_seeds, tmp_path, capsys):
+def test_command_line_writes_the_table_and_regenerates_it_from_the_csv(five_seeds, tmp_path, capsys):
+    """``recipes/results.py``'s main() (the script itself runs in the joblib sweep test)."""
     out = tmp_path / "cli"
-    cmd = [sys.executable, str(CLI), str(five_seeds), "--out", str(out), "--last-k", "5", "--reps", "1000"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    assert "| HalfCheetah-v4 | csac | 5 |" in proc.stdout
+    cli = _load_cli()
+    assert cli.main([str(five_seeds), "--out", str(out), "--last-k", "5", "--reps", "1000"]) == 0
+    assert "| HalfCheetah-v4 | csac | 5 |" in capsys.readouterr().out
     table = (out / "results.md").read_text()
     csv_text = (out / "curves.csv").read_text()
     (out / "results.md").unlink()
     (out / "curves_HalfCheetah-v4.png").unlink()
-    # --from-csv, and a bad path, in-process (the same main(); saves two interpreter starts).
-    cli = _load_cli()
     assert cli.main(["--from-csv", str(out / "curves.csv"), "--out", str(out), "--reps", "1000"]) == 0
     assert (out / "results.md").read_text() == table
     assert (out / "curves.csv").read_text() == csv_text  # not rewritten in place

@@ -16,9 +16,9 @@ from torchrl_csac.robots import (
     QUADX_INFO,
     InfoFlagReader,
     episode_metrics,
-    merge_episode_metrics,
     make_pandareach_env,
     make_quadx_waypoints_env,
+    merge_episode_metrics,
 )
 
 
@@ -161,7 +161,8 @@ def test_quadx_time_limit_is_a_truncation(quadx):
     assert quadx.transform[1].max_steps == 300
 
 
-def test_quadx_quiet_resets(quadx, capfd):
+def test_quadx_reset_prints_nothing_when_quiet(quadx, capfd):
+    """PyBullet prints ``argv[0]=`` and PyFlyt a cursor-up escape at every reset unless silenced."""
     capfd.readouterr()
     quadx.reset()
     out = capfd.readouterr().out

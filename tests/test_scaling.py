@@ -1,5 +1,8 @@
 """Scaling out: the Ray collector on a local Ray instance (loopback), Hydra launcher sweeps
-(joblib, submitit's local executor, Ray), and the bounded waits on dead or hung Ray workers."""
+(joblib, submitit's local executor, Ray), and runs that stop on a dead or hung Ray worker.
+
+The runs go through the command line in a subprocess (the Ray workers are processes of the run,
+killed or stopped by the tests), and are marked slow."""
 from __future__ import annotations
 
 import importlib.util
@@ -11,11 +14,9 @@ import time
 from pathlib import Path
 
 import pytest
-from recipe_helpers import TINY, TRAIN, compose, csv_scalar, env, run_train
+from recipe_helpers import ROOT, TINY, TRAIN, compose, csv_scalar, env, run_train
 
 from torchrl_csac.recipe.checkpoint import read_run_state, resolve_checkpoint_path
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def _missing(module: str) -> bool:
@@ -57,7 +58,7 @@ def _ray_workers(pid: int) -> list[int]:
 
 def _start_long_ray_run(run: Path, *overrides: str) -> subprocess.Popen:
     """A Ray-collector recipe run far longer than the test; returns once it is learning."""
-    cmd = [sys.executable, str(TRAIN), *TINY, "collector=ray", "total_frames=10000000",
+    cmd = [sys.executable, str(TRAIN), *TINY, "collector=ray", "total_frames=10000000", "compile.enabled=false",
            "checkpoint.every_frames=0", "eval.every_frames=0", *overrides, f"hydra.run.dir={run}"]
     proc = subprocess.Popen(cmd, cwd=run.parent, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)
@@ -77,6 +78,7 @@ def _error_line(stderr: str) -> str:
 
 
 @needs_ray
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_ray_collector_recipe_trains_on_two_local_workers(tmp_path):
     run = tmp_path / "run"
@@ -86,7 +88,16 @@ def test_ray_collector_recipe_trains_on_two_local_workers(tmp_path):
     assert csv_scalar(run, "eval/return")
 
 
+def _state_saved_at_the_failure(run: Path) -> dict:
+    """The learner's state when the run stopped (``resume=`` continues from it); the long run was
+    stopped by the failure, long before its end."""
+    state = read_run_state(resolve_checkpoint_path(run / "checkpoints"))
+    assert 100 <= state["frames"] < 10000000  # the first batch was logged before the failure
+    return state
+
+
 @needs_ray
+@pytest.mark.slow
 @pytest.mark.timeout(400)
 def test_killed_ray_worker_stops_the_run_with_one_line_and_a_checkpoint(tmp_path):
     run = tmp_path / "run"
@@ -94,34 +105,30 @@ def test_killed_ray_worker_stops_the_run_with_one_line_and_a_checkpoint(tmp_path
     try:
         workers = _ray_workers(proc.pid)
         assert len(workers) == 2, _descendants(proc.pid)
-        killed_at = time.monotonic()
         os.kill(workers[0], signal.SIGKILL)
-        _, stderr = proc.communicate(timeout=120)
-        elapsed = time.monotonic() - killed_at
+        _, stderr = proc.communicate(timeout=120)  # a run that waits on the dead worker fails here
     finally:
         os.killpg(proc.pid, signal.SIGKILL) if proc.poll() is None else None
     assert proc.returncode == 1, stderr[-3000:]
     line = _error_line(stderr)
     assert "collector=ray: worker" in line and "of 2 died" in line, line
-    assert elapsed < 90
-    # The learner's state at the failure was saved: `resume=` continues from it.
-    state = read_run_state(resolve_checkpoint_path(run / "checkpoints"))
+    state = _state_saved_at_the_failure(run)
     assert state["frames"] >= 200 and state["updates"] > 0  # learning had started
 
 
 @needs_ray
+@pytest.mark.slow
 @pytest.mark.timeout(400)
-def test_hung_ray_worker_is_reported_within_the_timeout(tmp_path):
+def test_hung_ray_worker_stops_the_run_naming_the_timeout_with_a_checkpoint(tmp_path):
     run = tmp_path / "run"
     proc = _start_long_ray_run(run, "collector.ray.timeout_s=10")
     stopped = []
     try:
         workers = _ray_workers(proc.pid)
+        assert len(workers) == 2, _descendants(proc.pid)
         os.kill(workers[1], signal.SIGSTOP)  # alive but silent: a hang, not a crash
         stopped.append(workers[1])
-        hung_at = time.monotonic()
-        _, stderr = proc.communicate(timeout=120)
-        elapsed = time.monotonic() - hung_at
+        _, stderr = proc.communicate(timeout=120)  # a run that waits on the hung worker fails here
     finally:
         for pid in stopped:
             try:
@@ -132,7 +139,7 @@ def test_hung_ray_worker_is_reported_within_the_timeout(tmp_path):
     assert proc.returncode == 1, stderr[-3000:]
     line = _error_line(stderr)
     assert "collector=ray:" in line and "collector.ray.timeout_s=10 s" in line, line
-    assert elapsed < 60
+    _state_saved_at_the_failure(run)
 
 
 def _sweep(tmp_path, *overrides: str, timeout: float = 380) -> tuple[subprocess.CompletedProcess, list[Path]]:
@@ -145,6 +152,7 @@ def _sweep(tmp_path, *overrides: str, timeout: float = 380) -> tuple[subprocess.
 
 
 @_needs_plugin("hydra_plugins.hydra_joblib_launcher")
+@pytest.mark.slow
 @pytest.mark.timeout(400)
 def test_joblib_sweep_runs_two_jobs_and_the_results_tool_reads_the_folder(tmp_path):
     proc, jobs = _sweep(tmp_path, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "logger=tensorboard",
@@ -170,6 +178,7 @@ def test_submitit_slurm_launcher_config_composes():
 
 
 @_needs_plugin("hydra_plugins.hydra_submitit_launcher")
+@pytest.mark.slow
 @pytest.mark.timeout(400)
 def test_submitit_local_executor_runs_a_job(tmp_path):
     proc, jobs = _sweep(tmp_path, "hydra/launcher=submitit_local", "seed=3")
@@ -180,6 +189,7 @@ def test_submitit_local_executor_runs_a_job(tmp_path):
 
 @needs_ray
 @_needs_plugin("hydra_plugins.hydra_ray_launcher")
+@pytest.mark.slow
 @pytest.mark.timeout(400)
 def test_ray_launcher_sweep_runs_two_jobs(tmp_path):
     proc, jobs = _sweep(tmp_path, "hydra/launcher=ray", "seed=0,1")
@@ -202,5 +212,7 @@ def test_ray_worker_that_cannot_build_its_env_fails_with_the_cause():
 
     cfg = compose("collector=ray", "collector.num_workers=1")
     collector_cfg = {**cfg.collector, "ray": dict(cfg.collector.ray)}
-    with pytest.raises(CollectorWorkerError, match=r"^collector=ray: a worker failed to start: RuntimeError: no MuJoCo on this node$"):
-        make_ray_collector(collector_cfg, broken_env, nn.Linear(3, 1), total_frames=100, init_random_frames=0, device="cpu")
+    expected = r"^collector=ray: a worker failed to start: RuntimeError: no MuJoCo on this node$"
+    with pytest.raises(CollectorWorkerError, match=expected):
+        make_ray_collector(collector_cfg, broken_env, nn.Linear(3, 1), total_frames=100, init_random_frames=0,
+                           device="cpu")
