@@ -215,6 +215,7 @@ def test_nan_loss_exits_1_with_one_line_naming_the_term_and_keeps_the_last_good_
     assert _checkpoints(run) == ["checkpoint-000000000200", "checkpoint-000000000400"]  # none after the NaN
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(400)
 def test_multirun_sweep_runs_one_job_per_seed(tmp_path):
     sweep = tmp_path / "sweep"

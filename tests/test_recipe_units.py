@@ -26,7 +26,7 @@ needs_ray = pytest.mark.skipif(not ray_available(), reason="Ray is not installed
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("kind", ["multi_async", pytest.param("ray", marks=needs_ray)])
+@pytest.mark.parametrize("kind", ["multi_async", pytest.param("ray", marks=[needs_ray, pytest.mark.slow])])
 def test_async_workers_receive_trained_weights(kind):
     """Batches collected after a training round (and a weight push) were produced by the new
     weights: the workers' policy output equals the trained actor's on the same observations.
