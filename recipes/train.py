@@ -29,18 +29,14 @@ import numpy as np
 import torch
 import tqdm
 from hydra.core.hydra_config import HydraConfig
-from hydra.utils import to_absolute_path
-from omegaconf import DictConfig, OmegaConf
-from torchrl.checkpoint import StopOnSignal, resume_config
+from omegaconf import DictConfig
+from torchrl.checkpoint import StopOnSignal
 
-from torchrl_csac.recipe.checkpoint import (
-    complete_resumed_config, make_checkpointer, read_run_state, resolve_checkpoint_path,
-)
-from torchrl_csac.recipe.collectors import make_collector, sync_weights
-from torchrl_csac.recipe.config import ConfigError, validate
-from torchrl_csac.recipe.distributed import CollectorWorkerError
 from torchrl_csac.dynamics import make_frame_counter
+from torchrl_csac.recipe.checkpoint import make_checkpointer, read_run_state
+from torchrl_csac.recipe.collectors import CollectorWorkerError, make_collector, shutdown, sync_weights
 from torchrl_csac.recipe.envs import evaluate, make_env
+from torchrl_csac.recipe.errors import RecipeError, command_line, one_line_errors
 from torchrl_csac.recipe.loggers import PhaseTimer, TrainingMetrics, make_logger
 from torchrl_csac.recipe.losses import (
     apply_learning_rates,
@@ -52,11 +48,12 @@ from torchrl_csac.recipe.losses import (
 )
 from torchrl_csac.recipe.models import make_actor_critic
 from torchrl_csac.recipe.replay import make_replay_buffer
+from torchrl_csac.recipe.runs import start_run
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 
-class NonFiniteLoss(RuntimeError):
+class NonFiniteLoss(RecipeError):
     """A loss term became NaN or inf: the run stops without saving."""
 
 
@@ -80,8 +77,11 @@ def make_update(loss_module, optimizer, target_updater, *, clip_grad_norm=None, 
     return update
 
 
-def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path=None) -> dict:
-    """Run the recipe on a validated config (``torchrl_csac.recipe.config.validate``); return a summary."""
+def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path=None, choices=None) -> dict:
+    """Run the recipe on a validated config (``torchrl_csac.recipe.config.validate``); return a summary.
+
+    ``resume_path``: a verified checkpoint to continue (``torchrl_csac.recipe.checkpoint.find_checkpoint``);
+    ``choices``: the config-group choices, recorded in every checkpoint."""
     if cfg["threads"]:
         torch.set_num_threads(cfg["threads"])
     device = cfg["device"]
@@ -124,13 +124,15 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         config=saved_cfg if saved_cfg is not None else cfg,
         replay_buffer=replay_buffer if cfg["checkpoint"]["include_replay_buffer"] else None,
         resume_path=resume_path,
+        choices=choices,
     )
     if checkpointer.restore(map_location=device):
         apply_learning_rates(optimizer, cfg["optim"])  # the config wins over the saved rates
     frames = run_state["frames"]
     if frame_counter is not None:
         frame_counter.set(frames)
-    logger = make_logger(cfg["logger"], run_dir=run_state["run_dir"])
+    # A resumed run's curves continue from its checkpoint: what was logged after it is dropped.
+    logger = make_logger(cfg["logger"], run_dir=run_state["run_dir"], resumed_at=frames if resume_path else None)
 
     warmup = col_cfg["init_random_frames"]
     collector = make_collector(
@@ -161,7 +163,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     def learn(n_updates: int):
         """``n_updates`` gradient steps on replay samples; returns the mean loss output and the
         last sample (for the Q-value log)."""
-        total = None
+        total, outs = None, []
         for _ in range(n_updates):
             with timer("sample"):
                 sample = replay_buffer.sample().to(device)
@@ -173,15 +175,16 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
             if cfg["replay_buffer"]["prioritized"]:
                 replay_buffer.update_tensordict_priority(sample)
             total = out if total is None else total + out
+            outs.append(out)
         mean = total / n_updates
-        for key in loss_terms(mean):
-            if not torch.isfinite(mean[key]).all():
-                raise NonFiniteLoss(f"{key}={mean[key].item()} at frame {frames} (update {run_state['updates']})")
+        if not all(torch.isfinite(mean[key]).all() for key in loss_terms(mean)):
+            raise NonFiniteLoss(_first_non_finite(outs, frames, first_update=run_state["updates"] - n_updates + 1))
         return mean, sample
 
     def run_eval() -> dict:
         with timer("eval"):
-            result = evaluate(eval_env, actor, episodes=cfg["eval"]["episodes"], max_steps=cfg["env"]["max_episode_steps"])
+            result = evaluate(eval_env, actor, episodes=cfg["eval"]["episodes"],
+                              max_steps=cfg["env"]["max_episode_steps"])
         run_state["eval_frame"], run_state["last_eval_return"] = frames, result["return"]
         pbar.set_postfix(eval_return=f"{result['return']:.1f}", refresh=False)
         return {f"eval/{k}": v for k, v in result.items()}
@@ -193,7 +196,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     eval_every, log_every = cfg["eval"]["every_frames"], cfg["logger"]["every_frames"]
     stop_reason = "done"
 
-    stop = StopOnSignal()
+    stop, failed = StopOnSignal(), False
     try:
         with stop:
             batches = iter(collector)
@@ -251,17 +254,19 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         ckpt = checkpointer.save(frames, force=True) if _params_finite(loss_module) else None
     except CollectorWorkerError:
         # The learner is intact: keep its latest state, so that `resume=` continues from here.
+        failed = True
         if _params_finite(loss_module):
             checkpointer.save(frames, force=True)
         raise
     except NonFiniteLoss as err:
+        failed = True
         latest = checkpointer.rotation.latest() if checkpointer.rotation is not None else None
         raise NonFiniteLoss(
             f"non-finite loss {err}; stopped without saving; last good checkpoint: {latest or 'none'}"
         ) from None
     finally:
         pbar.close()
-        collector.shutdown()
+        shutdown(collector, failed=failed)
         for env in (eval_env,):
             if not env.is_closed:
                 env.close()
@@ -291,23 +296,22 @@ def _params_finite(module: torch.nn.Module) -> bool:
     return bool(torch.stack([p.detach().isfinite().all() for p in module.parameters()]).all())
 
 
+def _first_non_finite(outs: list, frames: int, *, first_update: int) -> str:
+    """The first update of a round whose loss terms are not finite: ``loss_x=nan at frame F (update U)``."""
+    for i, out in enumerate(outs):
+        for key in loss_terms(out):
+            if not torch.isfinite(out[key]).all():
+                return f"{key}={out[key].item()} at frame {frames} (update {first_update + i})"
+    return f"a non-finite mean at frame {frames}"
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(cfg: DictConfig) -> None:
-    resume_path = None
-    try:
-        if cfg.resume:
-            resume_path = resolve_checkpoint_path(to_absolute_path(cfg.resume))
-            cfg = complete_resumed_config(resume_config(cfg, resume_path), cfg, CONF_DIR)
-        plain = validate(cfg)
-    except (ConfigError, FileNotFoundError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
-    run_dir = HydraConfig.get().runtime.output_dir
-    try:
-        summary = train(plain, run_dir=run_dir, saved_cfg=OmegaConf.to_container(cfg, resolve=False), resume_path=resume_path)
-    except (NonFiniteLoss, CollectorWorkerError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(1)
+    # One line per error (TORCHRL_CSAC_DEBUG=1: the traceback too). start_run locks the run folder,
+    # verifies the checkpoint to resume and validates the config before anything is written.
+    with one_line_errors(), start_run(cfg, HydraConfig.get(), CONF_DIR) as run:
+        summary = train(run.cfg, run_dir=run.dir, saved_cfg=run.saved_cfg, resume_path=run.resume_path,
+                        choices=run.choices)
     print(
         f"finished: {summary['frames']} frames, {summary['updates']} updates, "
         f"eval return {summary['last_eval_return']}, stopped by {summary['stopped_by']}, "
@@ -316,4 +320,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    command_line(main)

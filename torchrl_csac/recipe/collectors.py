@@ -5,9 +5,16 @@
 Ray actors, locally or on a cluster (``torchrl_csac.recipe.distributed``). After every round of updates
 the recipe calls :func:`sync_weights`, which pushes the trained policy weights to wherever the
 collector runs its copy of the policy (a no-op copy for ``single``).
+
+A worker that dies (``kill -9``, an out-of-memory kill, a crash in its env) raises
+:class:`CollectorWorkerError` with one line naming it, at the next batch or weight push: TorchRL's
+multi-process collectors would first wait 60 s for the dead worker to acknowledge the weights,
+then raise a ``RuntimeError``. The recipe saves the learner's state on this error, so that
+``resume=`` continues the run.
 """
 from __future__ import annotations
 
+import signal
 from collections.abc import Mapping
 from typing import Any
 
@@ -16,10 +23,72 @@ from torchrl.collectors import BaseCollector, Collector, MultiAsyncCollector, Mu
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from torchrl_csac.recipe.envs import env_factory, make_env
+from torchrl_csac.recipe.errors import RecipeError
 
-__all__ = ["COLLECTORS", "make_collector", "sync_weights"]
+__all__ = ["COLLECTORS", "CollectorWorkerError", "make_collector", "shutdown", "sync_weights"]
 
 COLLECTORS = ("single", "multi_sync", "multi_async", "ray")
+
+
+class CollectorWorkerError(RecipeError):
+    """A collector worker died, or sent nothing within the configured time."""
+
+
+def _how(exitcode: int) -> str:
+    if exitcode < 0:
+        try:
+            return f"killed by {signal.Signals(-exitcode).name}"
+        except ValueError:
+            return f"killed by signal {-exitcode}"
+    return f"exit status {exitcode}"
+
+
+class _WatchedWorkers:
+    """Mixin for TorchRL's multi-process collectors: checks the worker processes before and after
+    every batch and weight push, and raises :class:`CollectorWorkerError` naming a dead one."""
+
+    kind = "multi"
+
+    def check_workers(self) -> None:
+        procs = list(getattr(self, "procs", ()))
+        for i, proc in enumerate(procs):
+            try:
+                alive, exitcode = proc.is_alive(), proc.exitcode
+            except ValueError:  # closed by TorchRL, which stops the others when one dies
+                continue
+            if not alive and exitcode is not None:
+                raise CollectorWorkerError(f"collector={self.kind}: worker {i} of {len(procs)} died ({_how(exitcode)})")
+
+    def iterator(self):
+        batches = super().iterator()
+        while True:
+            self.check_workers()
+            try:
+                batch = next(batches)
+            except StopIteration:
+                return
+            except RuntimeError:  # TorchRL's "At least one process failed": name the worker
+                self.check_workers()
+                raise
+            yield batch
+
+    def update_policy_weights_(self, *args, **kwargs):
+        self.check_workers()
+        result = super().update_policy_weights_(*args, **kwargs)
+        self.check_workers()  # died while the weights were pushed (after TorchRL's 60 s wait)
+        return result
+
+
+class WatchedMultiSyncCollector(_WatchedWorkers, MultiSyncCollector):
+    """``MultiSyncCollector`` that names a dead worker (:class:`CollectorWorkerError`)."""
+
+    kind = "multi_sync"
+
+
+class WatchedMultiAsyncCollector(_WatchedWorkers, MultiAsyncCollector):
+    """``MultiAsyncCollector`` that names a dead worker (:class:`CollectorWorkerError`)."""
+
+    kind = "multi_async"
 
 
 def make_collector(
@@ -71,7 +140,7 @@ def make_collector(
         sync_weights(collector)  # RayCollector sends the first weights on the first push
     else:
         factories = [factory] * int(collector_cfg["num_workers"])
-        cls = MultiSyncCollector if kind == "multi_sync" else MultiAsyncCollector
+        cls = WatchedMultiSyncCollector if kind == "multi_sync" else WatchedMultiAsyncCollector
         extra = {"cat_results": "stack"} if kind == "multi_sync" else {}
         # Atomic shared-memory weights: workers keep their own copy and switch to the trained
         # weights only at sync_weights(), never reading a half-written optimizer step.
@@ -85,3 +154,21 @@ def make_collector(
 def sync_weights(collector: BaseCollector) -> None:
     """Push the trained policy weights to the collector's policy copies (workers included)."""
     collector.update_policy_weights_()
+
+
+def shutdown(collector: BaseCollector, *, failed: bool = False) -> None:
+    """Shut the collector down. After a failure (a dead worker) an error while shutting down is
+    ignored, so that the failure is what the run reports, and the weight-sync schemes are shut
+    down too: TorchRL leaves them to their ``__del__``, which at interpreter exit blocks for ever
+    when it has to start a queue thread to tell a worker to stop."""
+    try:
+        collector.shutdown()
+    except Exception:
+        if not failed:
+            raise
+    if failed:
+        for scheme in (getattr(collector, "_weight_sync_schemes", None) or {}).values():
+            try:
+                scheme.shutdown()
+            except Exception:
+                pass

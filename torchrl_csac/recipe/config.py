@@ -281,8 +281,23 @@ def _check_group(prefix: str, values: Mapping[str, Any], schema: Mapping[str, An
             _fail(full, value, msg)
 
 
-def validate(cfg: Any) -> dict[str, Any]:
+def _check_frame_budget(total: int, warmup: int, resumed: int) -> None:
+    """A run must collect frames with its trained policy: ``total_frames`` beyond the random
+    warm-up and beyond the frames a resumed run has already collected."""
+    if resumed and total <= resumed:
+        _fail("total_frames", total, f"more than the {resumed} frames the resumed checkpoint has collected "
+              f"(collector.init_random_frames={warmup}): raise total_frames to continue the run")
+    if total <= warmup:
+        resumed_text = f", the resumed checkpoint has {resumed}" if resumed else ""
+        _fail("total_frames", total, f"more than collector.init_random_frames={warmup}{resumed_text} (the run "
+              "would end within its random warm-up, before a trained policy acts)")
+
+
+def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
     """Check a recipe config; return it as a plain resolved ``dict``.
+
+    ``resumed_frames``: the frames a resumed run's checkpoint has collected (``total_frames``
+    must exceed them).
 
     Raises:
         ConfigError: on the first bad value, with a one-line message naming the key.
@@ -353,6 +368,7 @@ def validate(cfg: Any) -> dict[str, Any]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
     if loss_cfg["name"] == "csac" and loss_cfg["target_kl"] is not None and loss_cfg["beta"] <= 0:
         _fail("loss.beta", loss_cfg["beta"], "a number > 0 when loss.target_kl is set (beta adapts in log space)")
+    _check_frame_budget(cfg["total_frames"], col["init_random_frames"], resumed_frames)
     if cfg["compile"]["enabled"] == "auto":
         learning_frames = cfg["total_frames"] - cfg["collector"]["init_random_frames"]
         cfg["compile"]["enabled"] = learning_frames >= AUTO_COMPILE_MIN_FRAMES

@@ -20,17 +20,15 @@ import re
 import threading
 import time
 import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 from torch import nn
 from torchrl.collectors.distributed import RayCollector
 
+from torchrl_csac.recipe.collectors import CollectorWorkerError
+
 __all__ = ["BoundedRayCollector", "CollectorWorkerError", "ray_available", "make_ray_collector"]
-
-
-class CollectorWorkerError(RuntimeError):
-    """A remote collector worker died, or sent nothing within the configured time."""
 
 
 def ray_available() -> bool:

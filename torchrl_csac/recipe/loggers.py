@@ -1,6 +1,7 @@
 """Logger builder (TorchRL's TensorBoard / CSV loggers, or none) and a per-phase wall-clock timer."""
 from __future__ import annotations
 
+import os
 import time
 from collections import defaultdict
 from collections.abc import Mapping
@@ -8,30 +9,73 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from torchrl.record.loggers import Logger, get_logger
+from torchrl.record.loggers import Logger, TensorboardLogger, get_logger
 
-__all__ = ["LOGGERS", "make_logger", "PhaseTimer", "TrainingMetrics"]
+__all__ = ["LOGGERS", "make_logger", "PhaseTimer", "ResumedTensorboardLogger", "TrainingMetrics"]
 
 LOGGERS = ("tensorboard", "csv", "none")
 
 
 def make_logger(
-    logger_cfg: Mapping[str, Any], *, run_dir: str | Path, state_dict: Mapping[str, Any] | None = None
+    logger_cfg: Mapping[str, Any],
+    *,
+    run_dir: str | Path,
+    state_dict: Mapping[str, Any] | None = None,
+    resumed_at: int | None = None,
 ) -> Logger | None:
     """TorchRL logger writing under ``<run_dir>/<logger.subdir>/<logger.exp_name>``.
 
     ``state_dict`` (from a checkpoint) reattaches to the saved log folder so a resumed run keeps
-    appending to the same curves.
+    appending to the same curves. ``resumed_at``: the frame count a resumed run starts from; what
+    was logged after it (by the run after that checkpoint, or by the later part of a run resumed
+    from an older checkpoint) is dropped from the curves, so that no step appears twice:
+    TensorBoard purges it (``SummaryWriter(purge_step=...)``, the events stay in their file), the
+    CSV rows move to ``<scalar>.csv.superseded`` next to their file.
     """
     backend = logger_cfg["backend"]
     if backend == "none":
         return None
-    return get_logger(
-        backend,
-        logger_name=str(Path(run_dir) / logger_cfg["subdir"]),
-        experiment_name=str(logger_cfg["exp_name"]),
-        state_dict=state_dict,
-    )
+    log_dir, exp_name = str(Path(run_dir) / logger_cfg["subdir"]), str(logger_cfg["exp_name"])
+    if state_dict is not None:
+        log_dir, exp_name = state_dict["log_dir"], state_dict["exp_name"]
+    if resumed_at is not None and backend == "tensorboard":
+        return ResumedTensorboardLogger(exp_name=exp_name, log_dir=log_dir, purge_step=resumed_at + 1)
+    if resumed_at is not None and backend == "csv":
+        set_aside_csv_rows_after(Path(log_dir) / exp_name / "scalars", resumed_at)
+    return get_logger(backend, logger_name=log_dir, experiment_name=exp_name, state_dict=state_dict)
+
+
+class ResumedTensorboardLogger(TensorboardLogger):
+    """TorchRL's ``TensorboardLogger`` for a resumed run: its ``SummaryWriter`` purges the events
+    at and after ``purge_step`` from the curves (TensorBoard hides them)."""
+
+    def __init__(self, exp_name: str, log_dir: str, *, purge_step: int):
+        self.purge_step = int(purge_step)
+        super().__init__(exp_name=exp_name, log_dir=log_dir)
+
+    def _create_experiment(self):
+        from torch.utils.tensorboard import SummaryWriter
+
+        return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), purge_step=self.purge_step)
+
+
+def set_aside_csv_rows_after(scalars_dir: Path, step: int) -> None:
+    """Move the rows logged after ``step`` out of each CSV scalar file under ``scalars_dir``
+    (appended to ``<file>.superseded``)."""
+    if not scalars_dir.is_dir():
+        return
+    for path in sorted(scalars_dir.rglob("*.csv")):
+        kept, later = [], []
+        for line in path.read_text().splitlines(keepends=True):
+            head = line.split(",", 1)[0]
+            (later if head.strip().lstrip("-").isdigit() and int(head) > step else kept).append(line)
+        if not later:
+            continue
+        with open(path.with_name(path.name + ".superseded"), "a") as file:
+            file.writelines(later)
+        staged = path.with_name(f".{path.name}.tmp")
+        staged.write_text("".join(kept))
+        os.replace(staged, path)
 
 
 class PhaseTimer:

@@ -1,0 +1,116 @@
+"""The recipe's errors, and how the command line reports them: one line, ``error: ...``.
+
+Every error a user can cause or meet (a config value, a damaged checkpoint, a run folder in use
+or not writable, a dead collector worker, a NaN loss) ends the command line with one line on
+stderr and an exit status: ``2`` when the run is refused at start-up, ``1`` when it fails while
+training, ``130`` on a second SIGINT/SIGTERM. ``TORCHRL_CSAC_DEBUG=1`` prints the traceback
+above that line.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import traceback
+from contextlib import contextmanager
+
+__all__ = ["DEBUG_ENV", "RecipeError", "StartupError", "command_line", "error_line", "one_line_errors"]
+
+#: Environment variable: ``1`` prints the full traceback above the one-line error.
+DEBUG_ENV = "TORCHRL_CSAC_DEBUG"
+
+
+class RecipeError(RuntimeError):
+    """An error a user can cause or meet while training; its message is one line."""
+
+    exit_status = 1
+
+
+class StartupError(RecipeError):
+    """The run is refused before anything is trained or written (exit status 2)."""
+
+    exit_status = 2
+
+
+def debugging() -> bool:
+    return os.environ.get(DEBUG_ENV, "").strip().lower() not in ("", "0", "false", "no")
+
+
+def error_line(err: BaseException) -> str:
+    """The one line that reports ``err``: the recipe's own message, an OS error's reason and
+    path, or the type and first line of anything else."""
+    from torchrl.checkpoint import CheckpointError
+
+    from torchrl_csac.recipe.config import ConfigError
+
+    if isinstance(err, (RecipeError, ConfigError)):
+        text = str(err)
+    elif isinstance(err, OSError) and err.strerror:
+        paths = [str(p) for p in (err.filename, err.filename2) if p is not None]
+        text = f"{err.strerror}: {' -> '.join(paths)}" if paths else err.strerror
+    elif isinstance(err, CheckpointError):
+        text = f"checkpoint: {err}"
+    else:
+        text = f"{type(err).__name__}: {err} ({DEBUG_ENV}=1 prints the traceback)"
+    lines = [line.strip() for line in text.splitlines() if line.strip()] or [type(err).__name__]
+    return "error: " + " ".join(lines)
+
+
+def exit_status(err: BaseException) -> int:
+    from torchrl_csac.recipe.config import ConfigError
+
+    if isinstance(err, ConfigError):
+        return 2
+    return int(getattr(err, "exit_status", 1))
+
+
+def _report(err: BaseException) -> int:
+    if debugging():
+        traceback.print_exception(err)
+    print(error_line(err), file=sys.stderr, flush=True)
+    return exit_status(err)
+
+
+def _interrupted(err: KeyboardInterrupt) -> int:
+    if debugging():
+        traceback.print_exception(err)
+    print("error: interrupted by a second signal: nothing was saved since the last checkpoint",
+          file=sys.stderr, flush=True)
+    return 130
+
+
+@contextmanager
+def one_line_errors():
+    """Report an exception escaping the block in one line on stderr and exit with its status."""
+    try:
+        yield
+    except KeyboardInterrupt as err:  # a second SIGINT/SIGTERM (the first one stops at the next batch)
+        sys.exit(_interrupted(err))
+    except Exception as err:
+        sys.exit(_report(err))
+
+
+def command_line(main) -> None:
+    """Run a ``@hydra.main`` function as the command line, reporting in one line the errors Hydra
+    meets before the function runs (a run folder that cannot be created or written): Hydra is
+    asked to raise them (``HYDRA_FULL_ERROR``) rather than print its own traceback. Hydra's usage
+    errors (an unknown group option, a malformed override) keep Hydra's message."""
+    user_full_error = bool(os.environ.get("HYDRA_FULL_ERROR"))
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        main()
+    except KeyboardInterrupt as err:
+        sys.exit(_interrupted(err))
+    except Exception as err:
+        from hydra.errors import CompactHydraException
+        from omegaconf.errors import OmegaConfBaseException
+
+        if user_full_error:
+            raise
+        if isinstance(err, CompactHydraException):
+            if debugging():
+                traceback.print_exception(err)
+            sys.stderr.write(f"error: {err}\n")
+            if isinstance(err.__cause__, OmegaConfBaseException):
+                sys.stderr.write(f"{err.__cause__}\n")
+            sys.exit(2)
+        sys.exit(_report(err))
