@@ -113,7 +113,8 @@ def main() -> None:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
             lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
             if proc.returncode or not lines:
-                cells.append(f"failed ({proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else proc.returncode})")
+                err = proc.stderr.strip()
+                cells.append(f"failed ({err.splitlines()[-1] if err else proc.returncode})")
                 continue
             rates = json.loads(lines[-1][len("RESULT "):])["rates"]
             cells.append(f"{statistics.median(rates):.0f} [{min(rates):.0f}, {max(rates):.0f}]")

@@ -4,7 +4,8 @@ A SAC/CSAC update compiled through ``nn.ReLU`` saves one bool mask per ReLU for 
 min-cut partitioner prefers a 1-byte mask to recomputing it). On our machines the kernels that
 store those masks take ~1.5 ms each for a [2, 256, 256] critic activation, against ~40 µs for the
 same kernel writing float32, and they add up to more than the compiled update saves elsewhere.
-The recipe's compiled networks use ``torchrl_csac.recipe.models.OpaqueReLU`` instead, which stores no mask. This script times the
+The recipe's compiled networks use ``torchrl_csac.modules.OpaqueReLU`` instead, which stores no mask.
+This script times the
 single elementwise kernel ``x <= 0`` compiled with bool / uint8 / float32 output, vectorised
 (inductor's default ISA) and scalar (``cpp.simdlen=0``), next to eager, in one process.
 

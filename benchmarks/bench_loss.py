@@ -40,8 +40,8 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from torchrl_csac import CSACLoss
-from torchrl_csac.recipe.losses import compile_update
 from torchrl_csac.modules import OpaqueReLU
+from torchrl_csac.recipe.losses import compile_update
 
 N_OBS, N_ACT, BATCH, CELLS = 17, 6, 256, [256, 256]
 RECIPE_COMPILE = {"mode": None, "cudagraphs": False, "module_guards": False}  # conf/config.yaml's
@@ -159,7 +159,8 @@ def main():
           f"{torch.get_num_threads()} default threads; batch {BATCH}, 2x256 MLPs, HalfCheetah sizes")
     batch = make_batch()
     header = f"{'mode':11s}{'critics':>8s}{'threads':>8s}{'SAC ms':>9s}{'CSAC ms':>9s}{'CSAC/SAC':>10s}" \
-             f"{'+pass ms':>10s}{'floor':>7s}{'SAC GF':>8s}{'CSAC GF':>9s}{'GF ratio':>9s}{'matmul GF/s':>13s}{'SAC/bound':>11s}{'CSAC/bound':>11s}"
+             f"{'+pass ms':>10s}{'floor':>7s}{'SAC GF':>8s}{'CSAC GF':>9s}{'GF ratio':>9s}" \
+             f"{'matmul GF/s':>13s}{'SAC/bound':>11s}{'CSAC/bound':>11s}"
     print(header)
     # (mode, compiled, loop critics, module guards kept)
     configs = [("eager", False, False, False), ("eager", False, True, False)]
@@ -169,7 +170,9 @@ def main():
         # Every update's step shares one code object: with module guards kept, each is a separate
         # cache entry, and the rows together would pass Dynamo's recompile limit.
         torch._dynamo.reset()
-        updates = {name: make_update(cls, compiled, loop, guards) for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss))}
+        updates = {
+            name: make_update(cls, compiled, loop, guards) for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss))
+        }
         flops = {name: update_flops(step, batch) for name, (_, step) in updates.items()}
         sac_and_pass = make_update(SACLoss, compiled, loop, guards, prior_pass=True)[0]
         for threads in (1, 2):
@@ -196,7 +199,8 @@ def main():
     print(f"medians over {args.repeats} repeats of {args.updates} updates; GF = GFLOP per update "
           "(forward + backward, FlopCounterMode); x/bound = (GF / matmul rate) / measured time;\n"
           "GF ratio = CSAC GF / SAC GF, the CSAC/SAC time ratio of two updates that both ran at the bound;\n"
-          "+pass = a SAC update that also runs the prior's no-grad forward over [s; s']; floor = (SAC + pass) / SAC, CSAC/SAC if all else CSAC adds were free;\n"
+          "+pass = a SAC update that also runs the prior's no-grad forward over [s; s']; "
+          "floor = (SAC + pass) / SAC, CSAC/SAC if all else CSAC adds were free;\n"
           "compiled+g = compiled with Dynamo's guards on nn.Module state kept (compile.module_guards=true)")
 
 

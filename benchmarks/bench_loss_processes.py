@@ -27,7 +27,8 @@ def run_once(repeats: int, no_compile: bool) -> dict[tuple[str, str, str], tuple
     rows = {}
     for line in output.splitlines():
         fields = line.split()
-        if len(fields) > 7 and fields[0] in MODES and fields[2].isdigit():  # mode critics threads SAC CSAC CSAC/SAC +pass floor ...
+        # columns: mode critics threads SAC CSAC CSAC/SAC +pass floor ...
+        if len(fields) > 7 and fields[0] in MODES and fields[2].isdigit():
             rows[tuple(fields[:3])] = (float(fields[5]), float(fields[7]))
     return rows
 

@@ -44,9 +44,9 @@ sys.path[:0] = [str(ROOT), str(ROOT / "recipes"), str(ROOT / "benchmarks")]
 def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, threads: int, env: str,
             collector: tuple[str, ...] = ()) -> dict:
     from hydra import compose, initialize_config_dir
+    from train import train
 
     from torchrl_csac.recipe.config import validate
-    from train import train
 
     task, version = env.rsplit("-", 1)
     overrides = [
@@ -148,17 +148,17 @@ def _one(args) -> None:
 def matmul_bound(env: str, threads: int) -> tuple[float, float, float]:
     """(GFLOP/s of 256-sized dense matmuls, FLOPs of one plain SAC update, updates/s bound)."""
     import gymnasium as gym
+    import plain_sac
     import torch
     from torch.utils.flop_counter import FlopCounterMode
-
-    import plain_sac
 
     torch.set_num_threads(threads)
     probe = gym.make(env)
     obs, act = probe.observation_space.shape[0], probe.action_space.shape[0]
     agent = plain_sac.SAC(obs, act, probe.action_space.low, probe.action_space.high)
     probe.close()
-    batch = [torch.randn(256, obs), torch.rand(256, act) * 2 - 1, torch.randn(256), torch.randn(256, obs), torch.zeros(256)]
+    batch = [torch.randn(256, obs), torch.rand(256, act) * 2 - 1, torch.randn(256), torch.randn(256, obs),
+             torch.zeros(256)]
     with FlopCounterMode(display=False) as counter:
         agent.update(*batch)
     flops = counter.get_total_flops()

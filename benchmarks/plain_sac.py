@@ -31,7 +31,9 @@ LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 
 def mlp(inp: int, out: int, hidden: int = 256) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(inp, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, out))
+    return nn.Sequential(
+        nn.Linear(inp, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, out)
+    )
 
 
 class Actor(nn.Module):

@@ -15,7 +15,12 @@ import sys
 from pathlib import Path
 
 from torchrl_csac.recipe.results import (
-    EVAL_TAG, dedupe_runs, discover_runs, read_curves_csv, truncate_runs, write_results,
+    EVAL_TAG,
+    dedupe_runs,
+    discover_runs,
+    read_curves_csv,
+    truncate_runs,
+    write_results,
 )
 
 

@@ -254,7 +254,8 @@ class FrictionShift(Transform):
             raise ValueError(f"friction_scale must be positive, got {friction_scale}")
         if ramp_frames < 0 or frame_multiplier < 1:
             raise ValueError("ramp_frames must be >= 0 and frame_multiplier >= 1")
-        if isinstance(frame_counter, torch.Tensor) and (frame_counter.numel() != 1 or frame_counter.is_floating_point()):
+        is_tensor = isinstance(frame_counter, torch.Tensor)
+        if is_tensor and (frame_counter.numel() != 1 or frame_counter.is_floating_point()):
             raise ValueError("frame_counter must be a one-element integer tensor")
         self.at_frames = None if at_frames is None else int(at_frames)
         self.friction_scale = float(friction_scale)

@@ -56,9 +56,9 @@ from torchrl.envs import (
     TransformedEnv,
 )
 from torchrl.envs.gym_like import BaseInfoDictReader
+from torchrl.envs.libs.gym import GymEnv, GymWrapper, set_gym_backend
 
 from torchrl_csac.envs import transformed
-from torchrl.envs.libs.gym import GymEnv, GymWrapper, set_gym_backend
 
 __all__ = [
     "InfoFlagReader",

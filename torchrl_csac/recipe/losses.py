@@ -94,8 +94,10 @@ def make_optimizer(optim_cfg: Mapping[str, Any], loss: LossModule) -> torch.opti
     if optim_cfg.get("fused", False):
         common["fused"] = True  # one kernel per step; on CPU ~0.5 ms instead of ~1.2 ms per update
     groups = [
-        {"params": list(loss.actor_network_params.values(True, True)), "lr": float(optim_cfg["lr_actor"]), "name": "actor"},
-        {"params": list(loss.qvalue_network_params.values(True, True)), "lr": float(optim_cfg["lr_critic"]), "name": "critic"},
+        {"params": list(loss.actor_network_params.values(True, True)), "lr": float(optim_cfg["lr_actor"]),
+         "name": "actor"},
+        {"params": list(loss.qvalue_network_params.values(True, True)), "lr": float(optim_cfg["lr_critic"]),
+         "name": "critic"},
     ]
     for attr, lr_key in (("log_alpha", "lr_alpha"), ("log_beta", "lr_beta")):
         param = getattr(loss, attr, None)

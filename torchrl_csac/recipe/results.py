@@ -256,7 +256,9 @@ def final_returns(runs: Sequence[Run], *, metric: str = EVAL_TAG, last_k: int = 
     return np.asarray([float(np.mean(r.curves[metric][1][-last_k:])) for r in runs])
 
 
-def iqm_with_ci(scores: np.ndarray, *, reps: int = 50_000, seed: int = 0, ci: float = 0.95) -> tuple[float, float, float]:
+def iqm_with_ci(
+    scores: np.ndarray, *, reps: int = 50_000, seed: int = 0, ci: float = 0.95
+) -> tuple[float, float, float]:
     """Interquartile mean of ``scores`` (one per seed) and its stratified-bootstrap percentile CI,
     with rliable (``get_interval_estimates`` + ``metrics.aggregate_iqm``, i.e. scipy's
     ``trim_mean(..., 0.25)``: floor(n/4) scores cut at each end, so with < 4 seeds the IQM is the mean).
@@ -475,7 +477,8 @@ def shift_table(
         )
     note = (
         f"\nChange at frame {int(at):,}. Return before: the last evaluation before it (one at frame "
-        f"{int(at):,} counts as {'after: the shift already applies there' if evaluated_after else 'before: the source run evaluated it'}). "
+        f"{int(at):,} counts as "
+        f"{'after: the shift already applies there' if evaluated_after else 'before: the source run evaluated it'}). "
         "Dip: the lowest evaluation "
         f"after it up to the first one back at {recovered:.0%} of the return before or better (or to the "
         "end of the run); a negative depth means no evaluation fell below the return before. Frames to "
@@ -489,7 +492,8 @@ def _slug(text: str) -> str:
 
 
 def plot_curves(
-    runs: Sequence[Run], out_dir: str | Path, *, metric: str = EVAL_TAG, prefix: str = "curves", ylabel: str | None = None
+    runs: Sequence[Run], out_dir: str | Path, *, metric: str = EVAL_TAG, prefix: str = "curves",
+    ylabel: str | None = None,
 ) -> list[Path]:
     """One PNG per env: per algorithm the mean across seeds and its 95 % CI band vs env frames."""
     import matplotlib
@@ -592,8 +596,8 @@ def protocol_line(runs: Sequence[Run]) -> str:
         if values(key):
             parts.append(f"{key.split('.')[-1]} {'/'.join(values(key))}")
     seeds = sorted({r.seed for r in runs})
-    parts.append("seeds " + (f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) and len(seeds) > 2
-                             else ", ".join(map(str, seeds))))
+    contiguous = seeds == list(range(seeds[0], seeds[-1] + 1)) and len(seeds) > 2
+    parts.append("seeds " + (f"{seeds[0]}-{seeds[-1]}" if contiguous else ", ".join(map(str, seeds))))
     return "Protocol (from the runs' configs): " + "; ".join(parts) + "."
 
 
@@ -642,7 +646,8 @@ def write_results(
             w.writerow([s.env, s.algorithm, " ".join(map(str, s.seeds)), s.n, int(s.frames[0]), int(s.frames[1]),
                         " ".join(repr(float(x)) for x in s.finals), s.mean, s.std, s.iqm, s.ci_low, s.ci_high,
                         "" if s.kl is None else s.kl, "" if s.beta is None else s.beta])
-    pngs = plot_curves(runs, out_dir, metric=metric, prefix="curves", ylabel="evaluation return" if metric == EVAL_TAG else metric)
+    ylabel = "evaluation return" if metric == EVAL_TAG else metric
+    pngs = plot_curves(runs, out_dir, metric=metric, prefix="curves", ylabel=ylabel)
     if any(KL_TAG in r.curves for r in runs):
         pngs += plot_curves(runs, out_dir, metric=KL_TAG, prefix="kl", ylabel="KL(π ‖ prior) (train/kl)")
     csv_path = None
