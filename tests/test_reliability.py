@@ -418,8 +418,8 @@ def test_a_killed_collector_worker_stops_the_run_in_seconds_after_a_checkpoint(t
         _kill(proc)
     assert proc.returncode == 1, stderr[-3000:]
     assert stopped_after < 30, stopped_after  # not TorchRL's 60 s wait for the dead worker
-    proc.stderr = stderr
-    assert re.fullmatch(rf"error: collector={collector}: worker [01] of 2 died \(killed by SIGKILL\)", _one_error(proc))
+    line = _one_error(subprocess.CompletedProcess(proc.args, proc.returncode, "", stderr))
+    assert re.fullmatch(rf"error: collector={collector}: worker [01] of 2 died \(killed by SIGKILL\)", line), line
     state = read_run_state(run / "checkpoints")  # the learner's state when the worker died
     assert state["frames"] >= 200 and state["updates"] > 0
     resumed = _cli(run, f"resume={run / 'checkpoints'}", f"total_frames={state['frames'] + 200}")
@@ -527,6 +527,34 @@ def test_a_run_folder_that_cannot_be_created_is_one_line(tmp_path):
     proc = _cli(tmp_path / "file" / "run", *TINY, cwd=tmp_path)
     assert proc.returncode == 1
     assert _one_error(proc) == f"error: Not a directory: {tmp_path / 'file' / 'run'}"
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_a_checkpoint_that_cannot_be_written_stops_the_run_in_one_line(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "checkpoints").write_text("")  # in the way of the checkpoints folder
+    proc = _cli(run, *TINY)
+    assert proc.returncode == 1
+    assert _one_error(proc) == (f"error: could not write the checkpoint at 200 frames to {run / 'checkpoints'}: "
+                                f"File exists: {run / 'checkpoints'}")
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_a_second_signal_interrupts_at_once_in_one_line(tmp_path):
+    proc = _start(tmp_path / "run", "collector.frames_per_batch=2000")  # rounds of 2000 updates
+    try:
+        proc.send_signal(signal.SIGINT)  # stop after this round...
+        time.sleep(1)
+        proc.send_signal(signal.SIGINT)  # ... no, now
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        _kill(proc)
+    assert proc.returncode == 130
+    line = _one_error(subprocess.CompletedProcess(proc.args, proc.returncode, "", stderr))
+    assert line == "error: interrupted by a second signal: nothing was saved since the last checkpoint"
 
 
 @pytest.mark.slow

@@ -52,10 +52,10 @@ from torchrl.checkpoint import (
     resume_config,
 )
 
-from torchrl_csac.recipe.errors import StartupError
+from torchrl_csac.recipe.errors import RecipeError, StartupError
 
 __all__ = [
-    "CheckpointDamaged", "INVENTORY", "SWITCHABLE_GROUPS", "ResumePoint", "VerifiedCheckpoint",
+    "CheckpointDamaged", "CheckpointNotWritten", "INVENTORY", "SWITCHABLE_GROUPS", "ResumePoint", "VerifiedCheckpoint",
     "VerifiedRunCheckpointer", "check_checkpoint", "checkpoints_in", "complete_resumed_config",
     "find_checkpoint", "load_run", "make_checkpointer", "read_run_state", "remove_leftovers",
     "resolve_checkpoint_path", "resumed_run_config", "set_run_folder",
@@ -192,9 +192,14 @@ class VerifiedCheckpoint(Checkpoint):
         return destination
 
 
+class CheckpointNotWritten(RecipeError):
+    """A checkpoint could not be written (a full disk, a folder that cannot be written)."""
+
+
 class VerifiedRunCheckpointer(RunCheckpointer):
     """TorchRL's :class:`~torchrl.checkpoint.RunCheckpointer` that verifies the checkpoint it
-    resumes from before restoring anything (:class:`CheckpointDamaged` otherwise)."""
+    resumes from before restoring anything (:class:`CheckpointDamaged` otherwise), and reports a
+    save that fails on the file system as :class:`CheckpointNotWritten`, naming the folder."""
 
     def restore(self, *, map_location: Any = None) -> bool:
         if self.resume_path is not None:
@@ -202,6 +207,14 @@ class VerifiedRunCheckpointer(RunCheckpointer):
             if problem is not None:
                 raise CheckpointDamaged(f"checkpoint {self.resume_path} is damaged: {problem}")
         return super().restore(map_location=map_location)
+
+    def save(self, step: int, *, force: bool = False) -> Path | None:
+        try:
+            return super().save(step, force=force)
+        except OSError as err:
+            where = self.rotation.directory if self.rotation is not None else "?"
+            why = f"{err.strerror}: {err.filename}" if err.strerror and err.filename else (err.strerror or str(err))
+            raise CheckpointNotWritten(f"could not write the checkpoint at {step} frames to {where}: {why}") from err
 
 
 def make_checkpointer(
