@@ -557,7 +557,6 @@ def test_a_second_signal_interrupts_at_once_in_one_line(tmp_path):
     assert line == "error: interrupted by a second signal: nothing was saved since the last checkpoint"
 
 
-@pytest.mark.slow
 def test_the_debug_switch_prints_the_traceback_above_the_one_line(tmp_path):
     (tmp_path / "file").write_text("")
     debug = _cli(tmp_path / "file" / "run", *TINY, cwd=tmp_path, extra_env={"TORCHRL_CSAC_DEBUG": "1"})
@@ -618,7 +617,6 @@ def test_the_nan_message_names_the_first_poisoned_update():
     assert train_module()._first_non_finite(outs, 500, first_update=301) == "loss_qvalue=nan at frame 500 (update 302)"
 
 
-@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_nan_run_names_the_first_poisoned_update(tmp_path):
     with pytest.raises(train_module().NonFiniteLoss) as info:
