@@ -13,7 +13,7 @@ kept on disk. docs/reliability.md lists them. The faults:
   older checkpoint (duplicate logged steps); a NaN loss.
 
 The fast tests build checkpoints from the recipe's own components without training; the command
-line runs are marked slow.
+line runs that train are marked slow.
 """
 from __future__ import annotations
 
