@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 __all__ = ["ConfigError", "validate"]
@@ -86,7 +85,8 @@ def _hidden_sizes(v) -> str | None:
 
 
 def _log_std_bounds(v) -> str | None:
-    ok = isinstance(v, Sequence) and not isinstance(v, str) and len(v) == 2 and all(_is_num(x) for x in v) and v[0] < v[1]
+    ok = (isinstance(v, Sequence) and not isinstance(v, str) and len(v) == 2 and all(_is_num(x) for x in v)
+          and v[0] < v[1])
     return None if ok else "a pair [low, high] of numbers with low < high"
 
 
@@ -348,7 +348,8 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
             f"a multiple of num_workers*envs_per_worker={envs}",
         )
     if col["type"] == "single" and col["num_workers"] != 1:
-        _fail("collector.num_workers", col["num_workers"], "1 with collector=single (use collector=multi_sync or multi_async)")
+        _fail("collector.num_workers", col["num_workers"],
+              "1 with collector=single (use collector=multi_sync or multi_async)")
     if col["type"] == "ray":
         from torchrl_csac.recipe.distributed import ray_available
 
@@ -400,7 +401,8 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         from torchrl_csac.recipe.envs import MUJOCO_TASKS
 
         if cfg["env"]["task"] not in MUJOCO_TASKS:
-            _fail("env.shift.at_frames", shift["at_frames"], f"null for a non-MuJoCo task (MuJoCo: {', '.join(MUJOCO_TASKS)})")
+            _fail("env.shift.at_frames", shift["at_frames"],
+                  f"null for a non-MuJoCo task (MuJoCo: {', '.join(MUJOCO_TASKS)})")
     env_name = f"{cfg['env']['task']}-{cfg['env']['version']}"
     import gymnasium
 
