@@ -222,8 +222,10 @@ def test_forward_single_prior_pass_matches_the_terms_run_alone():
     perturb_prior(loss)
     batch = make_batch(16)
     alone = loss.actor_loss(batch.clone())[1]["kl"].mean()
-    torch.testing.assert_close(loss(batch.clone())["kl"], alone, rtol=1e-6, atol=1e-7)
-    assert "_prior_dist_params" not in batch.keys()  # the user's batch is not written to
+    keys_before = set(batch.keys(True, True))
+    torch.testing.assert_close(loss(batch)["kl"], alone, rtol=1e-6, atol=1e-7)
+    # The batch gains only the priority key, as SACLoss writes it; no private key of CSAC's.
+    assert set(batch.keys(True, True)) == keys_before | {loss.tensor_keys.priority}
 
 
 def test_direct_policy_passes_give_the_same_distributions_as_get_dist():
