@@ -38,11 +38,11 @@ def test_defaults_are_csac_on_halfcheetah_v4_with_the_usual_sac_hyperparameters(
 
 @pytest.mark.parametrize("loss", ["sac", "csac"])
 def test_sample_efficiency_defaults_are_pinned(loss):
-    """The defaults chosen by the sample-efficiency study (docs/sample_efficiency.md): a low initial
-    temperature, auto-tuned towards -dim(A); 1000-frame collection rounds (one update per frame);
-    TorchRL's biased-softplus policy scale; 5000 random frames; 5 evaluation episodes."""
+    """The defaults the sample-efficiency study (docs/sample_efficiency.md) measured against: SACLoss's
+    initial temperature, auto-tuned towards -dim(A); 1000-frame collection rounds (one update per
+    frame); TorchRL's biased-softplus policy scale; 5000 random frames; 5 evaluation episodes."""
     cfg = validate(compose(f"loss={loss}"))
-    assert cfg["loss"]["alpha_init"] == 0.01 and cfg["loss"]["fixed_alpha"] is False
+    assert cfg["loss"]["alpha_init"] == 1.0 and cfg["loss"]["fixed_alpha"] is False
     assert cfg["loss"]["target_entropy"] == "auto" and cfg["loss"]["loss_function"] == "l2"
     assert cfg["collector"]["frames_per_batch"] == 1000 and cfg["collector"]["utd_ratio"] == 1.0
     assert cfg["collector"]["init_random_frames"] == 5000

@@ -19,13 +19,9 @@ fork_one() {
   [ -d "$src/$ckpt" ] || { echo "$name: no $src/$ckpt" >&2; exit 1; }
   rm -rf "$dir" && mkdir -p "$dir/checkpoints"
   cp -r "$src/.hydra" "$src/tb" "$dir/" && cp -r "$src/$ckpt" "$dir/$ckpt"
-  python - "$dir/$ckpt/components" "$dir" <<'PY' || exit 1
-import json, pathlib, sys
-path = next(pathlib.Path(sys.argv[1]).glob("*-run_state")) / "value.json"
-state = json.loads(path.read_text())
-state["run_dir"] = str(pathlib.Path(sys.argv[2]).resolve())
-path.write_text(json.dumps(state, indent=2))
-PY
+  # Point the copied checkpoint at the fork's folder (and update its inventory, so it stays intact).
+  python -c 'import sys; from torchrl_csac.recipe.checkpoint import set_run_folder; set_run_folder(*sys.argv[1:])' \
+    "$dir/$ckpt" "$dir" || exit 1
   python recipes/train.py resume="$dir/$ckpt" "$@" compile.enabled=true eval.every_frames=5000 \
     progress_bar=false hydra.run.dir="$dir" hydra.output_subdir=.hydra_resume \
     >"$RUNS_DIR/$name.log" 2>&1 || exit 1

@@ -6,8 +6,7 @@ lmbda: 0.95
 num_qvalue_nets: 2
 loss_function: l2             # l1 | l2 | smooth_l1
 target_update_eps: 0.995
-alpha_init: 0.01              # initial temperature; SACLoss's own default is 1.0, which held back the
-                              # first ~20k updates (docs/sample_efficiency.md)
+alpha_init: 1.0               # initial temperature (SACLoss's default); 0.01 is the lead of docs/sample_efficiency.md
 min_alpha: null
 max_alpha: null
 fixed_alpha: false
