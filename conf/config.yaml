@@ -32,9 +32,6 @@ debug:
   nan_at_frame: null          # test hook: poison the sampled rewards from this frame on
 
 hydra:
-  callbacks:
-    run_folder:                 # refuse a second live run into a run folder before Hydra writes to it
-      _target_: torchrl_csac.recipe.runs.RunFolderCallback
   run:
     dir: outputs/${env.task}-${env.version}/${loss.name}/seed${seed}_${now:%Y-%m-%d_%H-%M-%S}
   sweep:
