@@ -1,7 +1,7 @@
 """Why compiling through nn.ReLU loses on this CPU: inductor's kernels write bool tensors slowly.
 
 A SAC/CSAC update compiled through ``nn.ReLU`` saves one bool mask per ReLU for its backward (the
-min-cut partitioner prefers a 1-byte mask to recomputing it). On our machines the kernels that
+min-cut partitioner prefers a 1-byte mask to recomputing it). On a 2-core x86-64 CPU (torch 2.13) the kernels that
 store those masks take ~1.5 ms each for a [2, 256, 256] critic activation, against ~40 µs for the
 same kernel writing float32, and they add up to more than the compiled update saves elsewhere.
 The recipe's compiled networks use ``torchrl_csac.modules.OpaqueReLU`` instead, which stores no mask.

@@ -55,7 +55,7 @@ def make_env(
             ``pandareach`` / ``quadx_waypoints`` selects a robot task of :mod:`torchrl_csac.robots`;
             an optional ``shift`` block appends a :class:`~torchrl_csac.dynamics.FrictionShift`).
         num_envs: number of copies stepped in one batch (``SerialEnv``; on a few CPU cores
-            processes do not pay, see ``shared/design/environment.md``).
+            worker processes cost more than they gain; see docs/scaling.md).
         device: device of the env outputs.
         seed: optional seed applied to the env before it is returned.
         frame_counter: the run's shared frame counter, read by the friction shift.
