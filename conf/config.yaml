@@ -14,6 +14,8 @@ defaults:
   - _self_
 
 seed: 0
+population: 1                 # K > 1: train K independent runs (seeds seed..seed+K-1) in one process,
+                              # one batched update for all (docs/population.md)
 device: auto                  # auto (cuda when available) | cpu | cuda | cuda:N
 total_frames: 1_000_000       # env steps (frames) of the whole run
 resume: null                  # path of a checkpoint (or of a checkpoints/ folder) to continue

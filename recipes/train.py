@@ -7,12 +7,13 @@ one update per env step after 5000 random frames. Everything is a Hydra override
     python recipes/train.py env=pendulum total_frames=20000 collector.init_random_frames=1000
     python recipes/train.py resume=outputs/.../checkpoints
     python recipes/train.py -m loss.beta=0,0.01,0.1 seed=0,1,2
+    python recipes/train.py loss=sac population=5      # seeds 0-4 in one process
 
 The loop (explicit rather than TorchRL's SACTrainer; docs/recipe.md says why):
 
     for batch in collector:                       # env steps with the exploration policy
-        replay_buffer.extend(batch)
-        repeat utd_ratio * len(batch) times:      # after the random warm-up
+        replay_buffer.extend(batch)               # (population=K: each member's rows to its buffer)
+        repeat utd_ratio * len(batch) times:      # after the random warm-up; one update steps all members
             loss = loss_module(replay_buffer.sample())
             sum(loss_*).backward(); optimizer.step(); target_critics.soft_update()
         push weights to the collector; evaluate, log, checkpoint every N frames
@@ -44,9 +45,19 @@ from torchrl_csac.recipe.losses import (
     loss_terms,
     make_loss,
     make_optimizer,
+    population_scale,
     q_means,
 )
 from torchrl_csac.recipe.models import make_actor_critic
+from torchrl_csac.recipe.population import (
+    MemberReplayBuffers,
+    PopulationLogger,
+    PopulationMetrics,
+    evaluate_population,
+    member_dirs,
+    nonfinite_members,
+    write_member_configs,
+)
 from torchrl_csac.recipe.replay import make_replay_buffer
 from torchrl_csac.recipe.runs import start_run
 
@@ -57,16 +68,18 @@ class NonFiniteLoss(RecipeError):
     """A loss term became NaN or inf: the run stops without saving."""
 
 
-def make_update(loss_module, optimizer, target_updater, *, clip_grad_norm=None, update_actor=True):
+def make_update(loss_module, optimizer, target_updater, *, clip_grad_norm=None, update_actor=True, scale=1.0):
     """One gradient step on the sum of the ``loss_*`` terms (without ``loss_actor`` for the TD3
-    critic-only steps), then the soft update of the target critics."""
+    critic-only steps), then the soft update of the target critics. ``scale``: the factor that
+    makes a population's objective the sum of its members' (``population_scale``)."""
     params = [p for group in optimizer.param_groups for p in group["params"]]
 
     def update(batch):
         out = loss_module(batch)
         terms = [out[k] for k in loss_terms(out) if update_actor or k != "loss_actor"]
         optimizer.zero_grad(set_to_none=True)
-        torch.stack(terms).sum().backward()
+        objective = torch.stack(terms).sum()
+        (objective * scale if scale != 1.0 else objective).backward()
         if clip_grad_norm:
             torch.nn.utils.clip_grad_norm_(params, clip_grad_norm)
         optimizer.step()
@@ -87,7 +100,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     device = cfg["device"]
     if device == "auto":
         device = "cuda" if torch.cuda.is_available() else "cpu"
-    seed = cfg["seed"]
+    seed, members = cfg["seed"], cfg["population"]
     random.seed(seed), np.random.seed(seed), torch.manual_seed(seed)
     loss_cfg, col_cfg = cfg["loss"], cfg["collector"]
 
@@ -100,8 +113,8 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     # The friction shift reads one frame count shared by every collector env (workers included).
     shift = cfg["env"].get("shift") or {}
     frame_counter = make_frame_counter() if shift.get("at_frames") is not None else None
-    eval_env = make_env(cfg["env"], device="cpu", seed=seed + 1_000_003, frame_counter=frame_counter,
-                        count_frames=False)
+    eval_env = make_env(cfg["env"], num_envs=members, device="cpu", seed=seed + 1_000_003,
+                        frame_counter=frame_counter, count_frames=False)
     actor, qvalue, exploration_policy = make_actor_critic(
         cfg["network"],
         eval_env,
@@ -109,10 +122,15 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         exploration_noise=loss_cfg.get("exploration_noise", 0.1),
         device=device,
         compiled=cfg["compile"]["enabled"],
+        members=members,
     )
-    loss_module, target_updater = make_loss(loss_cfg, actor, qvalue, eval_env.action_spec_unbatched)
+    loss_module, target_updater = make_loss(loss_cfg, actor, qvalue, eval_env.action_spec_unbatched,
+                                            members=members)
     optimizer = make_optimizer(cfg["optim"], loss_module)
-    replay_buffer = make_replay_buffer(cfg["replay_buffer"], run_dir=run_state["run_dir"], device=device)
+    if members > 1:
+        replay_buffer = MemberReplayBuffers(cfg["replay_buffer"], members, run_dir=run_state["run_dir"], device=device)
+    else:
+        replay_buffer = make_replay_buffer(cfg["replay_buffer"], run_dir=run_state["run_dir"], device=device)
 
     checkpointer = make_checkpointer(
         cfg["checkpoint"],
@@ -132,28 +150,40 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
     if frame_counter is not None:
         frame_counter.set(frames)
     # A resumed run's curves continue from its checkpoint: what was logged after it is dropped.
-    logger = make_logger(cfg["logger"], run_dir=run_state["run_dir"], resumed_at=frames if resume_path else None)
+    resumed_at = frames if resume_path else None
+    if members > 1:  # a logger per member folder, each with the member's own config
+        dirs = member_dirs(run_state["run_dir"], seed, members)
+        write_member_configs(saved_cfg if saved_cfg is not None else cfg, dirs, run_state["run_dir"])
+        logger = PopulationLogger(cfg["logger"], dirs, seed=seed, resumed_at=resumed_at)
+    else:
+        logger = make_logger(cfg["logger"], run_dir=run_state["run_dir"], resumed_at=resumed_at)
 
+    # Frame counts are per member: a population's collector steps K envs, K frames per step.
     warmup = col_cfg["init_random_frames"]
     collector = make_collector(
-        col_cfg,
+        dict(col_cfg, envs_per_worker=members, frames_per_batch=col_cfg["frames_per_batch"] * members)
+        if members > 1 else col_cfg,
         cfg["env"],
         exploration_policy,
-        total_frames=max(cfg["total_frames"] - frames, 1),
-        init_random_frames=max(warmup - frames, 0),
+        total_frames=max(cfg["total_frames"] - frames, 1) * members,
+        init_random_frames=max(warmup - frames, 0) * members,
         seed=seed + frames,
         device=device,
         frame_counter=frame_counter,
     )
 
     clip = cfg["optim"]["clip_grad_norm"]
-    update = make_update(loss_module, optimizer, target_updater, clip_grad_norm=clip)
+    scale = population_scale(loss_module, members)
+    update = make_update(loss_module, optimizer, target_updater, clip_grad_norm=clip, scale=scale)
     # TD3 updates its actor and targets every `policy_delay` critic updates.
     policy_delay = loss_cfg.get("policy_delay", 1)
-    critic_update = make_update(loss_module, optimizer, target_updater, clip_grad_norm=clip, update_actor=False)
+    critic_update = make_update(loss_module, optimizer, target_updater, clip_grad_norm=clip, update_actor=False,
+                                scale=scale)
     update, critic_update = (compile_update(fn, cfg["compile"], loss_module) for fn in (update, critic_update))
 
     timer, metrics = PhaseTimer(), TrainingMetrics()
+    if members > 1:
+        metrics = PopulationMetrics(members, per_member_outputs=scale == 1.0)
     pbar = tqdm.tqdm(
         total=cfg["total_frames"], initial=frames, unit="frames", disable=not cfg["progress_bar"],
         dynamic_ncols=True, file=sys.stderr,
@@ -178,16 +208,31 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
             outs.append(out)
         mean = total / n_updates
         if not all(torch.isfinite(mean[key]).all() for key in loss_terms(mean)):
-            raise NonFiniteLoss(_first_non_finite(outs, frames, first_update=run_state["updates"] - n_updates + 1))
+            where = _first_non_finite(outs, frames, first_update=run_state["updates"] - n_updates + 1)
+            if members > 1:
+                where += f" in population member(s) {nonfinite_members(loss_module, members)} (seed + index)"
+            raise NonFiniteLoss(where)
         return mean, sample
 
-    def run_eval() -> dict:
+    def run_eval() -> list[dict]:
+        """Each member's evaluation scalars (one dict for a single run)."""
+        episodes, max_steps = cfg["eval"]["episodes"], cfg["env"]["max_episode_steps"]
         with timer("eval"):
-            result = evaluate(eval_env, actor, episodes=cfg["eval"]["episodes"],
-                              max_steps=cfg["env"]["max_episode_steps"])
-        run_state["eval_frame"], run_state["last_eval_return"] = frames, result["return"]
-        pbar.set_postfix(eval_return=f"{result['return']:.1f}", refresh=False)
-        return {f"eval/{k}": v for k, v in result.items()}
+            if members > 1:
+                results = evaluate_population(eval_env, actor, members=members, episodes=episodes, max_steps=max_steps)
+            else:
+                results = [evaluate(eval_env, actor, episodes=episodes, max_steps=max_steps)]
+        mean_return = sum(r["return"] for r in results) / len(results)
+        run_state["eval_frame"], run_state["last_eval_return"] = frames, mean_return
+        pbar.set_postfix(eval_return=f"{mean_return:.1f}", refresh=False)
+        return [{f"eval/{k}": v for k, v in result.items()} for result in results]
+
+    def log(member_scalars: list[dict], shared: dict) -> None:
+        """Log each member's scalars with the shared ones (timings, speed) to its curves."""
+        if members > 1:
+            logger.log_metrics([{**shared, **mine} for mine in member_scalars], step=frames)
+        else:
+            logger.log_metrics({**shared, **member_scalars[0]}, step=frames)
 
     logged = (frames, time.perf_counter())  # (frames, time) at the last log point
     update_credit, sample = 0.0, None
@@ -205,17 +250,19 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                     batch = next(batches, None)
                 if batch is None:
                     break
-                batch = batch.reshape(-1)
+                # [T] for a single run, [K, T] (member, time) for a population.
+                batch = batch.reshape(members, -1) if members > 1 else batch.reshape(-1)
                 # The buffer keeps only what the loss reads: fewer keys make every sample and
                 # every TensorDict op in the update cheaper.
                 replay_buffer.extend(batch.select(*loss_module.in_keys))
-                frames = run_state["frames"] = frames + batch.numel()
+                new_frames = batch.shape[-1]  # per member
+                frames = run_state["frames"] = frames + new_frames
                 metrics.add_episodes(batch)
 
                 # Learning: utd_ratio updates per collected frame once past the warm-up, then the
                 # new policy weights go to the collector (and its workers).
                 if frames >= warmup and len(replay_buffer) >= cfg["replay_buffer"]["batch_size"]:
-                    update_credit += col_cfg["utd_ratio"] * batch.numel()
+                    update_credit += col_cfg["utd_ratio"] * new_frames
                     n_updates = int(update_credit)
                     update_credit -= n_updates
                     if n_updates:
@@ -227,18 +274,20 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
                     train_start = train_start or train_end
 
                 # Evaluation (complete deterministic episodes, separate env) and logging.
-                scalars = run_eval() if eval_every and frames - run_state["eval_frame"] >= eval_every else {}
-                if logger is not None and (scalars or frames - logged[0] >= log_every):
+                evals = run_eval() if eval_every and frames - run_state["eval_frame"] >= eval_every else None
+                if logger is not None and (evals or frames - logged[0] >= log_every):
                     now = time.perf_counter()
-                    scalars.update(metrics.pop())
+                    trained = metrics.pop()
+                    trained = trained if members > 1 else [trained]
+                    member_scalars = [{**e, **t} for e, t in zip(evals or [{}] * members, trained)]
+                    shared = {f"time/{k}": v for k, v in timer.pop().items()}
                     if sample is not None:
-                        scalars.update({f"train/q{i}_mean": q for i, q in enumerate(q_means(loss_module, sample))})
-                    scalars.update({f"time/{k}": v for k, v in timer.pop().items()})
-                    scalars["perf/fps"] = (frames - logged[0]) / max(now - logged[1], 1e-9)
-                    scalars["train/updates"] = run_state["updates"]
-                    logger.log_metrics(scalars, step=frames)
+                        shared.update({f"train/q{i}_mean": q for i, q in enumerate(q_means(loss_module, sample))})
+                    shared["perf/fps"] = (frames - logged[0]) / max(now - logged[1], 1e-9)  # per member
+                    shared["train/updates"] = run_state["updates"]
+                    log(member_scalars, shared)
                     logged = (frames, now)
-                pbar.update(batch.numel())
+                pbar.update(new_frames)
 
                 with timer("checkpoint"):
                     if _params_finite(loss_module):
@@ -250,7 +299,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         if eval_every and stop_reason == "done" and run_state["eval_frame"] < frames:
             final = run_eval()
             if logger is not None:
-                logger.log_metrics(final, step=frames)
+                log(final, {})
         ckpt = checkpointer.save(frames, force=True) if _params_finite(loss_module) else None
     except CollectorWorkerError:
         # The learner is intact: keep its latest state, so that `resume=` continues from here.

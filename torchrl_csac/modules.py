@@ -3,15 +3,19 @@
 * :class:`OpaqueReLU`: ``nn.ReLU`` for ``torch.compile``d updates on CPU (see its docstring).
 * :class:`TanhLogStdNormalParams`: ``(loc, scale)`` from a network output, with the log-std
   squashed into bounds, a drop-in alternative to ``tensordict.nn.NormalParamExtractor``.
+* :class:`EnsembleLinear` and :class:`EnsembleMLP`: K independent networks in one module, run
+  with batched matmuls on inputs whose leading dim is the member (population training).
 """
 from __future__ import annotations
 
 import functools
+import math
+from collections.abc import Sequence
 
 import torch
 from torch import Tensor, nn
 
-__all__ = ["OpaqueReLU", "TanhLogStdNormalParams"]
+__all__ = ["EnsembleLinear", "EnsembleMLP", "OpaqueReLU", "TanhLogStdNormalParams"]
 
 
 # ReLU and its gradient as custom operators, so that torch.compile treats both as opaque calls.
@@ -114,3 +118,94 @@ class TanhLogStdNormalParams(nn.Module):
         loc, raw = x.chunk(2, -1)
         log_scale = self.low + 0.5 * (self.high - self.low) * (torch.tanh(raw) + 1.0)
         return loc, log_scale.exp()
+
+
+class EnsembleLinear(nn.Module):
+    """``num_members`` independent ``nn.Linear`` layers applied at once: ``y[k] = x[k] W[k]ᵀ + b[k]``.
+
+    The input's leading dim is the member, any dims between it and the features are batch dims:
+    ``[K, *batch, in_features] -> [K, *batch, out_features]``. One ``baddbmm`` runs all members,
+    so a population of K networks pays the per-operation overhead of one. Each member is
+    initialised as ``nn.Linear`` initialises itself (uniform in ``±1/sqrt(in_features)``), and no
+    member's output or gradient depends on another member's input or weights.
+
+    Args:
+        num_members (int): K, the number of independent layers.
+        in_features (int): input features.
+        out_features (int): output features.
+        device (torch.device, optional): where the parameters live. Defaults to ``None``.
+        dtype (torch.dtype, optional): parameter dtype. Defaults to ``None`` (torch's default).
+    """
+
+    def __init__(self, num_members: int, in_features: int, out_features: int, *, device=None, dtype=None):
+        super().__init__()
+        if num_members < 1:
+            raise ValueError(f"num_members must be >= 1, got {num_members}")
+        self.num_members, self.in_features, self.out_features = num_members, in_features, out_features
+        factory = {"device": device, "dtype": dtype}
+        self.weight = nn.Parameter(torch.empty(num_members, out_features, in_features, **factory))
+        self.bias = nn.Parameter(torch.empty(num_members, 1, out_features, **factory))
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        bound = 1.0 / math.sqrt(self.in_features)
+        with torch.no_grad():
+            self.weight.uniform_(-bound, bound)
+            self.bias.uniform_(-bound, bound)
+
+    def forward(self, x: Tensor) -> Tensor:
+        if x.shape[0] != self.num_members:
+            raise ValueError(
+                f"EnsembleLinear expects the member dim ({self.num_members}) first, got input shape {tuple(x.shape)}"
+            )
+        lead = x.shape[:-1]
+        out = torch.baddbmm(self.bias, x.reshape(self.num_members, -1, self.in_features), self.weight.mT)
+        return out.reshape(*lead, self.out_features)
+
+    def extra_repr(self) -> str:
+        return f"num_members={self.num_members}, in_features={self.in_features}, out_features={self.out_features}"
+
+
+class EnsembleMLP(nn.Sequential):
+    """K independent MLPs (``EnsembleLinear`` layers with an activation between them), the
+    population counterpart of ``torchrl.modules.MLP`` with the same ``num_cells`` and
+    ``activation_class``. Several inputs (``observation``, ``action``) are concatenated on the
+    feature dim first, as ``torchrl.modules.MLP`` does.
+
+    Args:
+        num_members (int): K.
+        in_features (int): input features (all inputs together).
+        out_features (int): output features.
+        num_cells (sequence of int): hidden sizes. Defaults to ``(256, 256)``.
+        activation_class (type): the activation. Defaults to ``nn.ReLU``.
+        device (torch.device, optional): where the parameters live. Defaults to ``None``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_csac.modules import EnsembleMLP
+        >>> net = EnsembleMLP(5, in_features=3, out_features=2, num_cells=[32])
+        >>> net(torch.randn(5, 8, 3)).shape
+        torch.Size([5, 8, 2])
+    """
+
+    def __init__(
+        self,
+        num_members: int,
+        in_features: int,
+        out_features: int,
+        num_cells: Sequence[int] = (256, 256),
+        activation_class: type[nn.Module] = nn.ReLU,
+        *,
+        device=None,
+    ):
+        sizes = [in_features, *num_cells]
+        layers: list[nn.Module] = []
+        for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
+            layers += [EnsembleLinear(num_members, fan_in, fan_out, device=device), activation_class()]
+        layers.append(EnsembleLinear(num_members, sizes[-1], out_features, device=device))
+        super().__init__(*layers)
+        self.num_members = num_members
+
+    def forward(self, *inputs: Tensor) -> Tensor:
+        x = inputs[0] if len(inputs) == 1 else torch.cat(inputs, -1)
+        return super().forward(x)

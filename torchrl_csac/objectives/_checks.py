@@ -22,6 +22,16 @@ KL_ESTIMATORS = ("exact", "sample")
 LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
 
 
+def _check_members(num_members, sac_kwargs) -> None:
+    if num_members is None:
+        return
+    if isinstance(num_members, bool) or not isinstance(num_members, int) or num_members < 1:
+        raise ValueError(f"num_members={num_members!r}: must be a positive integer (or None for a single run)")
+    if sac_kwargs.get("skip_done_states", False):
+        raise ValueError("skip_done_states=True is not supported with num_members: a population's batch keeps "
+                         "every member's rows")
+
+
 def _check_arguments(*, beta, target_kl, prior_update, prior_tau, prior_period, kl_estimator, value_network) -> None:
     if value_network is not None:
         raise ValueError(

@@ -57,9 +57,10 @@ class TensorDictActorPass:
         states, next_states = (td.select(*keys, strict=False) for td in (tensordict, tensordict.get("next")))
         if getattr(self.actor, "return_composite", True):  # no separate parameter step: two passes
             return self.dist(states, params), self.dist(next_states, params)
+        dim = tensordict.ndim - 1  # the last batch dim: a population's leading member dim stays first
         with set_exploration_type(ExplorationType.RANDOM), params.to_module(self.actor, preserve_module_state=False):
-            dist_params = self.actor.get_dist_params(torch.cat([states, next_states]))
-        return tuple(self.actor.build_dist_from_params(half) for half in dist_params.chunk(2))
+            dist_params = self.actor.get_dist_params(torch.cat([states, next_states], dim))
+        return tuple(self.actor.build_dist_from_params(half) for half in dist_params.chunk(2, dim))
 
 
 @dataclass(frozen=True)
@@ -109,9 +110,9 @@ class DirectActorPass:
 
     @torch.no_grad()
     def prior_pair(self, tensordict: TensorDictBase, params: TensorDictParams) -> tuple[D.Normal, D.Normal]:
-        next_td = tensordict.get("next")
-        loc, scale = self.loc_scale(params, [torch.cat([tensordict.get(k), next_td.get(k)]) for k in self.in_keys])
-        return tuple(D.Normal(m, s, validate_args=False) for m, s in zip(loc.chunk(2), scale.chunk(2)))
+        next_td, dim = tensordict.get("next"), tensordict.ndim - 1  # the last batch dim (see above)
+        loc, scale = self.loc_scale(params, [torch.cat([tensordict.get(k), next_td.get(k)], dim) for k in self.in_keys])
+        return tuple(D.Normal(m, s, validate_args=False) for m, s in zip(loc.chunk(2, dim), scale.chunk(2, dim)))
 
 
 # ----------------------------------------------------------------------------- the critic pass

@@ -18,6 +18,7 @@ from torchrl_csac.objectives._checks import (
     _check_arguments,
     _check_inputs,
     _check_loss_function,
+    _check_members,
     _check_policy,
 )
 from torchrl_csac.objectives._fast_paths import actor_pass, critic_pass
@@ -85,6 +86,17 @@ class CSACLoss(SACLoss):
             distributions (a tanh squashing shared by both policies leaves the KL unchanged);
             ``"sample"`` uses :math:`\log\pi(a|s) - \log\pi_0(a|s)` at the reparameterised action,
             scored on its pre-squash sample. Defaults to ``"exact"``.
+        compute_kl (bool, optional): ``False`` never computes the KL (no prior pass, no ``kl``
+            metric); needs ``beta=0`` without ``target_kl``: the loss is then SACLoss, which is how
+            a population of SAC runs is built. Defaults to ``None`` (computed whenever the
+            policy has one, as a metric at ``beta=0``).
+        num_members (int, optional): train a population of K independent runs with one loss:
+            batches carry a leading member dim (``[K, *batch]``), the networks are K-member
+            ensembles (e.g. :class:`~torchrl_csac.modules.EnsembleMLP`), :math:`\alpha` and
+            :math:`\beta` (and their ``log_*`` parameters) have shape ``[K]``, and each ``loss_*``
+            is the sum over members of each member's own reduced loss, so that every member
+            gets the gradient it would get alone. Metrics are per member (shape ``[K]``).
+            ``skip_done_states`` is not supported then. Defaults to ``None`` (a single run).
         **kwargs: every :class:`~torchrl.objectives.SACLoss` keyword argument, with SACLoss's
             defaults: ``num_qvalue_nets=2``, ``loss_function="smooth_l1"``, ``alpha_init=1.0``,
             ``fixed_alpha=False``, ``target_entropy="auto"``, ``action_spec=None``,
@@ -168,13 +180,29 @@ class CSACLoss(SACLoss):
         prior_tau: float = 0.005,
         prior_period: int = 1000,
         kl_estimator: str = "exact",
+        compute_kl: bool | None = None,
+        num_members: int | None = None,
         **kwargs,
     ) -> None:
         _check_arguments(beta=beta, target_kl=target_kl, prior_update=prior_update, prior_tau=prior_tau,
                          prior_period=prior_period, kl_estimator=kl_estimator, value_network=value_network)
-        computes_kl = _check_policy(actor_network, kwargs.get("action_spec"), kl_estimator, weighs_kl=beta > 0)
+        weighs_kl = beta > 0 or target_kl is not None
+        if compute_kl is False and weighs_kl:
+            raise ValueError(
+                f"compute_kl=False needs beta=0 and target_kl=None, got beta={beta}, target_kl={target_kl}"
+            )
+        computes_kl = _check_policy(actor_network, kwargs.get("action_spec"), kl_estimator, weighs_kl=weighs_kl)
+        computes_kl = computes_kl and compute_kl is not False
+        _check_members(num_members, kwargs)
         super().__init__(actor_network, qvalue_network, **kwargs)
         _check_loss_function(self.loss_function)
+        self.num_members = num_members
+        if num_members is not None:  # one temperature per member
+            log_alpha = self.log_alpha.detach().expand(num_members).clone()
+            if isinstance(self.log_alpha, torch.nn.Parameter):
+                self.log_alpha = torch.nn.Parameter(log_alpha)
+            else:
+                self.register_buffer("log_alpha", log_alpha)
         self._computes_kl = computes_kl
         self._actor_pass = actor_pass(self.actor_network)
         self.kl_estimator = kl_estimator
@@ -200,6 +228,33 @@ class CSACLoss(SACLoss):
     def out_keys(self, values):
         self._out_keys = values
 
+    # ---------------------------------------------------------------- populations
+    def _per_member(self, coef: Tensor, like: Tensor) -> Tensor:
+        """A coefficient (α, β, log α, log β) shaped to multiply ``like``: a scalar for a single
+        run, ``[K, 1, ...]`` against a ``[K, *batch]`` tensor for a population."""
+        return coef if self.num_members is None else coef.reshape(-1, *(1,) * (like.ndim - 1))
+
+    def _reduce_loss(self, loss: Tensor, tensordict: TensorDictBase | None = None, *, mask=None,
+                     reduction: str | None = None, weights: Tensor | None = None) -> Tensor:
+        if self.num_members is None or (reduction or self.reduction) != "mean" or mask is not None:
+            return super()._reduce_loss(loss, tensordict, mask=mask, reduction=reduction, weights=weights)
+        # A population's mean loss is each member's mean, summed: member k's gradient is the one
+        # its own run would get (a mean over all members would scale it by 1/K).
+        per_member = loss.reshape(loss.shape[0], -1)
+        if weights is None:
+            return per_member.mean(1).sum()
+        weights = weights.expand_as(loss).reshape(per_member.shape)
+        return ((per_member * weights).sum(1) / weights.sum(1)).sum()
+
+    def _member_mean(self, value: Tensor) -> Tensor:
+        """A metric's mean over the batch: a scalar, or one value per member."""
+        return value.mean() if self.num_members is None else value.reshape(value.shape[0], -1).mean(1)
+
+    def _alpha_loss(self, log_prob: Tensor) -> Tensor:
+        if self.num_members is None:
+            return super()._alpha_loss(log_prob)
+        return -self._per_member(self.log_alpha, log_prob) * (log_prob + self.target_entropy)
+
     # ---------------------------------------------------------------- the prior policy π₀
     def _init_prior(self, beta, target_kl, prior_update, prior_tau, prior_period) -> None:
         """π₀ starts as a copy of the actor; its schedule's state and β are buffers (or ``log β``
@@ -210,11 +265,12 @@ class CSACLoss(SACLoss):
         self.register_buffer("prior_tau", torch.tensor(prior_tau, device=device))
         self.register_buffer("prior_updates", torch.zeros((), dtype=torch.long, device=device))
         self.adaptive_beta = target_kl is not None
+        shape = () if self.num_members is None else (self.num_members,)
         if self.adaptive_beta:
-            self.log_beta = torch.nn.Parameter(torch.tensor(math.log(beta), device=device))
+            self.log_beta = torch.nn.Parameter(torch.full(shape, math.log(beta), device=device))
             self.register_buffer("target_kl", torch.tensor(float(target_kl), device=device))
         else:
-            self.register_buffer("beta", torch.tensor(float(beta), device=device))
+            self.register_buffer("beta", torch.full(shape, float(beta), device=device))
 
     @torch.no_grad()
     def update_prior(self, weight: float | Tensor = 1.0) -> None:
@@ -278,7 +334,7 @@ class CSACLoss(SACLoss):
         """``α log π(a|s) − min_i Q_i(s, a) + β KL(π‖π₀)`` at ``a ~ π(·|s)``, critics detached."""
         action, log_prob, kl = self._sample_with_kl(tensordict, prior)
         min_q = self._q_values(tensordict, self._cached_detached_qvalue_params, action).min(0)[0].squeeze(-1)
-        loss = self._alpha * log_prob - min_q + self._beta * kl
+        loss = self._per_member(self._alpha, log_prob) * log_prob - min_q + self._per_member(self._beta, kl) * kl
         loss = self._reduce_loss(loss, tensordict=tensordict, weights=self._maybe_get_priority_weight(tensordict))
         return loss, {"log_prob": log_prob.detach(), "kl": kl.detach()}
 
@@ -294,8 +350,10 @@ class CSACLoss(SACLoss):
             next_q = self._q_values(next_td, self.target_qvalue_network_params, next_action)
             # log-prob and KL are per state; the critics' output keeps a trailing value dim.
             trailing = (1,) * (next_q.ndim - 1 - next_log_prob.ndim)
-            soft_q = next_q - self._alpha * next_log_prob.reshape(next_log_prob.shape + trailing)
-            next_value = soft_q.min(0)[0] - self._beta * next_kl.reshape(next_kl.shape + trailing)
+            next_log_prob = next_log_prob.reshape(next_log_prob.shape + trailing)
+            next_kl = next_kl.reshape(next_kl.shape + trailing)
+            soft_q = next_q - self._per_member(self._alpha, next_log_prob) * next_log_prob
+            next_value = soft_q.min(0)[0] - self._per_member(self._beta, next_kl) * next_kl
             tensordict.set(("next", self.value_estimator.tensor_keys.value), next_value)
             return self.value_estimator.value_estimate(tensordict).squeeze(-1)
 
@@ -311,7 +369,7 @@ class CSACLoss(SACLoss):
         """Dual ascent on ``log β``: ``−log β · (KL − target_kl)``, KL detached (needs ``target_kl``)."""
         if not self.adaptive_beta:
             raise RuntimeError("beta_loss needs an adaptive beta: build CSACLoss with target_kl=...")
-        loss = -self.log_beta * (kl.detach() - self.target_kl)
+        loss = -self._per_member(self.log_beta, kl) * (kl.detach() - self.target_kl)
         weights = None if tensordict is None else self._maybe_get_priority_weight(tensordict)
         return self._reduce_loss(loss, tensordict=tensordict, weights=weights), {}
 
@@ -339,9 +397,9 @@ class CSACLoss(SACLoss):
         out = {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha}
         if self.adaptive_beta:
             out["loss_beta"], _ = self.beta_loss(kl, tensordict)
-        metrics = {"alpha": self._alpha, "entropy": -log_prob.mean(), "beta": self._beta}
+        metrics = {"alpha": self._alpha, "entropy": -self._member_mean(log_prob), "beta": self._beta}
         if self._computes_kl:
-            metrics["kl"] = kl.mean()
+            metrics["kl"] = self._member_mean(kl)
         if self.reduction == "none":
             td_out = TensorDict(out, batch_size=tensordict.batch_size)
             if self.scalar_output_mode == "non_tensor":

@@ -188,6 +188,7 @@ RAY_SCHEMA: dict[str, Any] = {
 
 SCHEMA: dict[str, Any] = {
     "seed": integer(0),
+    "population": integer(1),
     "device": _device,
     "total_frames": integer(1),
     "resume": optional(string),
@@ -247,6 +248,30 @@ SCHEMA: dict[str, Any] = {
         "nan_at_frame": optional(integer(0)),
     },
 }
+
+
+def _check_population(cfg: dict[str, Any]) -> None:
+    """``population=K > 1`` trains K runs in one process: what it does not support fails here."""
+    members = cfg["population"]
+    if members == 1:
+        return
+    col, rb = cfg["collector"], cfg["replay_buffer"]
+    unsupported = [
+        ("collector.type", col["type"], col["type"] != "single", "single (each member steps its own env in series)"),
+        ("collector.envs_per_worker", col["envs_per_worker"], col["envs_per_worker"] != 1,
+         "1 (a population runs one env per member)"),
+        ("replay_buffer.prioritized", True, rb["prioritized"], "false"),
+        ("replay_buffer.storage", rb["storage"], rb["storage"] != "lazy_tensor", "lazy_tensor"),
+        ("checkpoint.include_replay_buffer", True, cfg["checkpoint"]["include_replay_buffer"], "false"),
+        ("optim.clip_grad_norm", cfg["optim"]["clip_grad_norm"], cfg["optim"]["clip_grad_norm"] is not None,
+         "null (a global norm would mix the members' gradients)"),
+        ("env.builder", cfg["env"].get("builder", "gym"), cfg["env"].get("builder", "gym") != "gym", "gym"),
+        ("env.shift.at_frames", (cfg["env"].get("shift") or {}).get("at_frames"),
+         (cfg["env"].get("shift") or {}).get("at_frames") is not None, "null"),
+    ]
+    for key, value, bad, allowed in unsupported:
+        if bad:
+            _fail(key, value, f"{allowed} with population={members}")
 
 
 #: ``compile.enabled=auto`` compiles the update when a run learns for at least this many frames:
@@ -369,6 +394,7 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
     if loss_cfg["name"] == "csac" and loss_cfg["target_kl"] is not None and loss_cfg["beta"] <= 0:
         _fail("loss.beta", loss_cfg["beta"], "a number > 0 when loss.target_kl is set (beta adapts in log space)")
+    _check_population(cfg)
     _check_frame_budget(cfg["total_frames"], col["init_random_frames"], resumed_frames)
     if cfg["compile"]["enabled"] == "auto":
         learning_frames = cfg["total_frames"] - cfg["collector"]["init_random_frames"]

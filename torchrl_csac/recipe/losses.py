@@ -17,6 +17,7 @@ __all__ = [
     "VALUE_ESTIMATORS",
     "make_loss",
     "make_optimizer",
+    "population_scale",
     "apply_learning_rates",
     "q_means",
     "loss_terms",
@@ -55,14 +56,26 @@ def _kwargs(loss_cfg: Mapping[str, Any], keys) -> dict[str, Any]:
 
 
 def make_loss(
-    loss_cfg: Mapping[str, Any], actor: nn.Module, qvalue: nn.Module, action_spec=None
+    loss_cfg: Mapping[str, Any], actor: nn.Module, qvalue: nn.Module, action_spec=None, *, members: int = 1
 ) -> tuple[LossModule, SoftUpdate]:
-    """Build the loss module named by ``loss_cfg["name"]`` and its target-critic updater."""
+    """Build the loss module named by ``loss_cfg["name"]`` and its target-critic updater.
+
+    ``members=K > 1`` (a population, with K-member ensemble networks): CSAC is ``CSACLoss`` with
+    ``num_members=K``, and SAC is the same ``CSACLoss`` at ``beta=0``, which is ``SACLoss``
+    exactly, with one temperature per member (``SACLoss``'s own temperature is a single scalar).
+    TD3 has no per-member coefficient: ``TD3Loss`` runs on the ``[K, batch]`` batch as it is, and
+    :func:`population_scale` gives the factor that restores each member's gradient.
+    """
     name = loss_cfg["name"]
-    if name == "csac":
+    if name == "csac" or (name == "sac" and members > 1):
         from torchrl_csac import CSACLoss
 
-        loss = CSACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _CSAC_KWARGS))
+        kwargs = _kwargs(loss_cfg, _CSAC_KWARGS if name == "csac" else _SAC_KWARGS)
+        if name == "sac":
+            kwargs.update(beta=0.0, compute_kl=False)
+        if members > 1:
+            kwargs["num_members"] = members
+        loss = CSACLoss(actor, qvalue, delay_qvalue=True, **kwargs)
     elif name == "sac":
         loss = SACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _SAC_KWARGS))
     elif name == "td3":
@@ -82,6 +95,15 @@ def make_loss(
         estimator_kwargs["lmbda"] = float(loss_cfg["lmbda"])
     loss.make_value_estimator(VALUE_ESTIMATORS[estimator], **estimator_kwargs)
     return loss, SoftUpdate(loss, eps=float(loss_cfg["target_update_eps"]))
+
+
+def population_scale(loss: LossModule, members: int) -> float:
+    """The factor on a loss module's ``loss_*`` terms that makes a population's objective the sum
+    of its members' own objectives: 1 for a loss that reduces per member (``CSACLoss`` with
+    ``num_members``), K for one that averages over the whole ``[K, batch]`` batch (``TD3Loss``)."""
+    if members == 1 or getattr(loss, "num_members", None) == members:
+        return 1.0
+    return float(members)
 
 
 def make_optimizer(optim_cfg: Mapping[str, Any], loss: LossModule) -> torch.optim.Optimizer:

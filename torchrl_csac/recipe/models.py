@@ -30,7 +30,7 @@ from torchrl.modules import (
 )
 from torchrl.modules.distributions import TanhNormal
 
-from torchrl_csac.modules import OpaqueReLU, TanhLogStdNormalParams
+from torchrl_csac.modules import EnsembleMLP, OpaqueReLU, TanhLogStdNormalParams
 
 __all__ = ["ACTIVATIONS", "make_actor_critic"]
 
@@ -47,10 +47,14 @@ def _normal_params(net_cfg: Mapping[str, Any]) -> nn.Module:
     )
 
 
-def _mlp(net_cfg: Mapping[str, Any], out_features: int, device, compiled: bool = False) -> MLP:
+def _mlp(net_cfg: Mapping[str, Any], out_features: int, device, compiled: bool = False, *,
+         members: int = 1, in_features: int | None = None) -> nn.Module:
     activation = ACTIVATIONS[net_cfg["activation"]]
     if compiled and activation is nn.ReLU:
         activation = OpaqueReLU
+    if members > 1:
+        return EnsembleMLP(members, in_features, out_features, list(net_cfg["hidden_sizes"]), activation,
+                           device=device)
     return MLP(
         num_cells=list(net_cfg["hidden_sizes"]),
         out_features=out_features,
@@ -67,18 +71,25 @@ def make_actor_critic(
     exploration_noise: float = 0.1,
     device: str | torch.device = "cpu",
     compiled: bool = False,
+    members: int = 1,
 ) -> tuple[nn.Module, nn.Module, nn.Module]:
     """Build ``(actor, qvalue, exploration_policy)`` for ``env``.
 
     ``exploration_policy`` is what the collector runs: the actor itself for the stochastic
     policy, the actor followed by Gaussian noise for the deterministic (TD3) one.
     ``compiled=True`` builds the networks for a ``torch.compile``d update (:class:`OpaqueReLU`
-    for ReLU); the parameters and their names are the same either way.
+    for ReLU); the parameters and their names are the same either way. ``members=K > 1`` builds
+    K-member ensembles (:class:`~torchrl_csac.modules.EnsembleMLP`) for a population; ``env`` is
+    then the population's env, batched over the K members.
     """
     action_spec = env.action_spec_unbatched.to(device)
     action_dim = action_spec.shape[-1]
+    obs_dim = env.observation_spec_unbatched["observation"].shape[-1]
+    ensemble = {"members": members}
+    actor_in, critic_in = ({"in_features": obs_dim}, {"in_features": obs_dim + action_dim}) if members > 1 else ({}, {})
     if stochastic:
-        body = nn.Sequential(_mlp(net_cfg, 2 * action_dim, device, compiled), _normal_params(net_cfg))
+        body = nn.Sequential(_mlp(net_cfg, 2 * action_dim, device, compiled, **ensemble, **actor_in),
+                             _normal_params(net_cfg))
         actor = ProbabilisticActor(
             TensorDictModule(body, in_keys=["observation"], out_keys=["loc", "scale"]),
             in_keys=["loc", "scale"],
@@ -96,7 +107,7 @@ def make_actor_critic(
     else:
         actor = TensorDictSequential(
             TensorDictModule(
-                _mlp(net_cfg, action_dim, device, compiled),
+                _mlp(net_cfg, action_dim, device, compiled, **ensemble, **actor_in),
                 in_keys=["observation"],
                 out_keys=["param"],
             ),
@@ -113,7 +124,8 @@ def make_actor_critic(
                 device=device,
             ),
         )
-    qvalue = ValueOperator(_mlp(net_cfg, 1, device, compiled), in_keys=["observation", "action"])
+    qvalue = ValueOperator(_mlp(net_cfg, 1, device, compiled, **ensemble, **critic_in),
+                           in_keys=["observation", "action"])
 
     # Materialise the lazy layers with one fake step.
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):

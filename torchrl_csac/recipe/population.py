@@ -1,0 +1,175 @@
+"""Population training (``population=K``): K independent runs in one process.
+
+Member k is the run ``seed + k``: its own env (one of the K envs of a ``SerialEnv``), its own
+replay buffer, networks (K-member ensembles, one batched update for all), target networks,
+optimiser state (Adam's state is per element) and temperature. Nothing flows between members.
+
+What a single run keeps in its run folder, each member keeps in ``<run>/members/seed<seed+k>``:
+a ``.hydra/config.yaml`` with its own seed (so ``recipes/results.py`` reads a population as K
+runs) and its TensorBoard or CSV curves. The population's checkpoints (all members together,
+resumed together) stay in ``<run>/checkpoints``.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from torch import nn
+
+from torchrl_csac.recipe.loggers import TrainingMetrics, make_logger
+from torchrl_csac.recipe.replay import make_replay_buffer
+
+__all__ = [
+    "MemberReplayBuffers",
+    "PopulationLogger",
+    "PopulationMetrics",
+    "evaluate_population",
+    "member_dirs",
+    "nonfinite_members",
+    "write_member_configs",
+]
+
+
+def member_dirs(run_dir: str | Path, seed: int, members: int) -> list[Path]:
+    """The members' run folders: ``<run_dir>/members/seed<seed + k>``."""
+    return [Path(run_dir) / "members" / f"seed{seed + k}" for k in range(members)]
+
+
+class MemberReplayBuffers:
+    """One replay buffer per member; ``sample()`` stacks one batch from each into ``[K, batch]``.
+
+    Each member draws its own indices from its own data. (Stacking K samples measured faster on
+    a CPU than TorchRL's ``ReplayBufferEnsemble`` or one gather from a ``[N, K]`` storage.)
+    """
+
+    def __init__(self, rb_cfg: Mapping[str, Any], members: int, *, run_dir: str | Path, device: str = "cpu"):
+        self.buffers = [make_replay_buffer(rb_cfg, run_dir=run_dir, device=device) for _ in range(members)]
+
+    def extend(self, batch: TensorDictBase) -> None:
+        """Add a ``[K, T]`` batch: row k goes to member k's buffer."""
+        for buffer, rows in zip(self.buffers, batch.unbind(0)):
+            buffer.extend(rows)
+
+    def sample(self) -> TensorDictBase:
+        return torch.stack([buffer.sample() for buffer in self.buffers])
+
+    def __len__(self) -> int:
+        return min(len(buffer) for buffer in self.buffers)
+
+
+@torch.no_grad()
+def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: int) -> list[dict[str, float]]:
+    """Each member's deterministic evaluation on its own env of the batched ``env``: the return
+    and length of ``episodes`` complete episodes (each member's first episode in every rollout;
+    a member that finished early waits, its later steps are not counted)."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    returns, lengths = [], []
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(episodes):
+            rollout = env.rollout(max_steps, policy, break_when_any_done=False, auto_cast_to_device=True)
+            done = rollout["next", "done"].squeeze(-1).to(torch.int64)  # [K, T]
+            counted = (done.cumsum(1) - done) == 0  # up to and including the first done
+            returns.append((rollout["next", "reward"].squeeze(-1) * counted).sum(1))
+            lengths.append(counted.sum(1).float())
+    ret, length = torch.stack(returns, 1), torch.stack(lengths, 1)  # [K, episodes]
+    return [
+        {
+            "return": ret[k].mean().item(),
+            "return_std": ret[k].std().item() if episodes > 1 else 0.0,
+            "length": length[k].mean().item(),
+        }
+        for k in range(members)
+    ]
+
+
+class PopulationMetrics:
+    """The single run's :class:`TrainingMetrics`, one per member: each member's finished
+    episodes, and the loss outputs. A loss that reduces per member (``CSACLoss`` with
+    ``num_members``) gives each member its own ``alpha``, ``entropy``, ``kl`` and ``beta``
+    (shape ``[K]``), and its ``loss_*`` terms (sums over the members) are logged as the
+    population's mean; any other loss's outputs (``TD3Loss``: means over the whole batch) are
+    logged to every member as they are."""
+
+    def __init__(self, members: int, *, per_member_outputs: bool) -> None:
+        self.members = [TrainingMetrics() for _ in range(members)]
+        self.per_member_outputs = per_member_outputs
+
+    def add_episodes(self, batch: TensorDictBase) -> None:
+        for metrics, rows in zip(self.members, batch.unbind(0)):
+            metrics.add_episodes(rows)
+
+    def add_losses(self, mean_out: TensorDictBase) -> None:
+        size = len(self.members)
+        for k, metrics in enumerate(self.members):
+            if self.per_member_outputs:
+                metrics.add_losses(mean_out.apply(lambda v, k=k: v[k] if v.ndim else v / size, batch_size=[]))
+            else:
+                metrics.add_losses(mean_out)
+
+    def pop(self) -> list[dict[str, float]]:
+        return [metrics.pop() for metrics in self.members]
+
+
+class PopulationLogger:
+    """K loggers, one per member folder. ``log_metrics`` takes a list of K dicts (the members'
+    own scalars) or one dict (shared by all: timings, frames per second)."""
+
+    def __init__(self, logger_cfg: Mapping[str, Any], dirs: Sequence[Path], *, seed: int,
+                 resumed_at: int | None = None):
+        self.loggers = [
+            make_logger(dict(logger_cfg, exp_name=_member_exp_name(logger_cfg["exp_name"], seed, seed + k)),
+                        run_dir=d, resumed_at=resumed_at)
+            for k, d in enumerate(dirs)
+        ]
+
+    def log_metrics(self, scalars, step: int) -> None:
+        per_member = scalars if isinstance(scalars, list) else [scalars] * len(self.loggers)
+        for logger, values in zip(self.loggers, per_member):
+            if logger is not None and values:
+                logger.log_metrics(values, step=step)
+
+    def close(self) -> None:
+        for logger in self.loggers:
+            if logger is not None:
+                logger.close()
+
+
+def _member_exp_name(exp_name: str, seed: int, member_seed: int) -> str:
+    """The experiment name with the member's seed where the run's seed ends it (``..._seed3``)."""
+    suffix = f"seed{seed}"
+    return exp_name[: -len(suffix)] + f"seed{member_seed}" if exp_name.endswith(suffix) else exp_name
+
+
+def write_member_configs(cfg: Mapping[str, Any], dirs: Sequence[Path], run_dir: str | Path) -> None:
+    """Each member folder's ``.hydra/config.yaml``: the run's config with the member's seed."""
+    from omegaconf import OmegaConf
+
+    for k, member_dir in enumerate(dirs):
+        member_cfg = dict(cfg, seed=int(cfg["seed"]) + k, population=1,
+                          member_of={"run_dir": str(run_dir), "index": k, "population": int(cfg["population"])})
+        path = Path(member_dir) / ".hydra" / "config.yaml"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(OmegaConf.create(member_cfg), path)
+
+
+def nonfinite_members(loss: nn.Module, members: int) -> list[int]:
+    """The members with a non-finite parameter: the actor's parameters have the member dim first,
+    the critics' second (after the critics' own dim), ``log_alpha`` / ``log_beta`` are ``[K]``."""
+    bad = torch.zeros(members, dtype=torch.bool)
+
+    def mark(params, dim: int) -> None:
+        nonlocal bad
+        for p in params:
+            bad |= ~p.detach().isfinite().movedim(dim, 0).reshape(members, -1).all(1).cpu()
+
+    mark(loss.actor_network_params.values(True, True), 0)
+    mark(loss.qvalue_network_params.values(True, True), 1)
+    for name in ("log_alpha", "log_beta"):
+        coef = getattr(loss, name, None)
+        if isinstance(coef, torch.Tensor) and coef.shape == (members,):
+            mark([coef], 0)
+    return bad.nonzero().flatten().tolist()
