@@ -32,6 +32,17 @@ PUBLISHED = {
     "Hopper-v4": {50_000: (530, 300), 100_000: (1103, 388)},
 }
 TASKS = {"hc": "HalfCheetah-v4", "hopper": "Hopper-v4"}
+# What each variant changes from the old defaults (run names: <task>_<variant>_seed<N> for single
+# runs, <task>_<variant>_pop<K> for a population of K seeds in one process).
+LABELS = {
+    "plain": "plain loop (benchmarks/plain_sac.py), old defaults",
+    "tanhlogstd": "network.scale_mapping=tanh_log_std",
+    "interleaved": "collector.frames_per_batch=1 (interleaved)",
+    "alpha0.01": "loss.alpha_init=0.01",
+    "a001te05": "loss.alpha_init=0.01, target entropy -dim(A)/2",
+    "sac_a001te05": "new defaults: alpha_init=0.01, target entropy -dim(A)/2 (population of 5)",
+    "csac_a001te05": "CSAC at the new defaults (population of 5)",
+}
 
 
 def value_at(steps: np.ndarray, values: np.ndarray, frames: int) -> float | None:
@@ -47,6 +58,12 @@ def curves() -> dict[tuple[str, str], dict[int, tuple[np.ndarray, np.ndarray]]]:
         if run.algorithm == "sac" and EVAL_TAG in run.curves:
             out[(run.env, "recipe, old defaults (main set)")][run.seed] = run.curves[EVAL_TAG]
     for folder in sorted(RUNS.glob("*")):
+        population = re.fullmatch(r"([a-z]+)_(.+)_pop(\d+)", folder.name)
+        if population and (folder / "DONE").exists():  # population=K: one run folder per member
+            task, variant = TASKS[population[1]], population[2]
+            for member in sorted((folder / "members").glob("seed*")):
+                out[(task, variant)][int(member.name[4:])] = read_scalars(member, [EVAL_TAG])[EVAL_TAG]
+            continue
         match = re.fullmatch(r"([a-z]+)_(.+)_seed(\d+)", folder.name)
         if not match or not (folder / "DONE").exists():
             continue
@@ -74,7 +91,8 @@ def main() -> None:
             for frames in FRAMES:
                 vals = [v for v in (value_at(*seeds[s], frames) for s in sorted(seeds)) if v is not None]
                 cells.append(f"{np.mean(vals):.0f} ± {np.std(vals):.0f} (n={len(vals)})" if vals else "–")
-            print(f"| {task} | {variant} | {','.join(map(str, sorted(seeds)))} | {cells[0]} | {cells[1]} |")
+            label = LABELS.get(variant, variant)
+            print(f"| {task} | {label} | {','.join(map(str, sorted(seeds)))} | {cells[0]} | {cells[1]} |")
 
 
 if __name__ == "__main__":
