@@ -227,7 +227,9 @@ def test_population_run_writes_one_run_folder_per_member(tmp_path, loss):
     returns = [csv_scalar(run / "members" / m, "eval/return") for m in members]
     assert [step for step, _ in returns[0]] == [200, 400]
     assert returns[0] != returns[1]  # two runs, not one logged twice
-    runs = discover_runs([run / "members"], log=lambda *_: None)
+    notes = []
+    runs = discover_runs([run], log=notes.append)  # the population's own folder is not a run
+    assert not notes
     assert sorted(r.seed for r in runs) == [4, 5] and {r.algorithm for r in runs} == {loss}
     assert (run / "checkpoints").is_dir()
 

@@ -38,16 +38,35 @@ def test_defaults_are_csac_on_halfcheetah_v4_with_the_usual_sac_hyperparameters(
 
 @pytest.mark.parametrize("loss", ["sac", "csac"])
 def test_sample_efficiency_defaults_are_pinned(loss):
-    """The defaults the sample-efficiency study (docs/sample_efficiency.md) measured against: SACLoss's
-    initial temperature, auto-tuned towards -dim(A); 1000-frame collection rounds (one update per
-    frame); TorchRL's biased-softplus policy scale; 5000 random frames; 5 evaluation episodes."""
+    """The defaults of docs/sample_efficiency.md: initial temperature 0.01, auto-tuned towards
+    -dim(A)/2 (SACLoss's own: 1.0 and -dim(A)); 1000-frame collection rounds (one update per frame);
+    TorchRL's biased-softplus policy scale; 5000 random frames; 5 evaluation episodes."""
     cfg = validate(compose(f"loss={loss}"))
-    assert cfg["loss"]["alpha_init"] == 1.0 and cfg["loss"]["fixed_alpha"] is False
-    assert cfg["loss"]["target_entropy"] == "auto" and cfg["loss"]["loss_function"] == "l2"
+    assert cfg["loss"]["alpha_init"] == 0.01 and cfg["loss"]["fixed_alpha"] is False
+    assert cfg["loss"]["target_entropy"] == "auto" and cfg["loss"]["target_entropy_per_action_dim"] == -0.5
+    assert cfg["loss"]["loss_function"] == "l2"
     assert cfg["collector"]["frames_per_batch"] == 1000 and cfg["collector"]["utd_ratio"] == 1.0
     assert cfg["collector"]["init_random_frames"] == 5000
     assert cfg["network"]["scale_mapping"] == "biased_softplus"
     assert cfg["eval"]["episodes"] == 5
+
+
+@pytest.mark.parametrize("loss", ["sac", "csac"])
+def test_auto_target_entropy_is_half_a_nat_below_zero_per_action_dim(loss):
+    from torchrl_csac.recipe.envs import make_env
+    from torchrl_csac.recipe.losses import make_loss
+    from torchrl_csac.recipe.models import make_actor_critic
+
+    cfg = validate(compose("env=halfcheetah", f"loss={loss}"))
+    env = make_env(cfg["env"])
+    actor, qvalue, _ = make_actor_critic(cfg["network"], env)
+    built, _ = make_loss(cfg["loss"], actor, qvalue, env.action_spec_unbatched)
+    assert built.target_entropy.item() == -3.0  # HalfCheetah: 6 action dims
+    assert built.log_alpha.exp().item() == pytest.approx(0.01)
+    cfg["loss"]["target_entropy"] = -1.25
+    built, _ = make_loss(cfg["loss"], actor, qvalue, env.action_spec_unbatched)
+    assert built.target_entropy.item() == -1.25
+    env.close()
 
 
 @pytest.mark.parametrize("learning_frames,compiled",

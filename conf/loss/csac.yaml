@@ -6,11 +6,12 @@ lmbda: 0.95                   # td_lambda only
 num_qvalue_nets: 2
 loss_function: l2             # l1 | l2 | smooth_l1
 target_update_eps: 0.995      # SoftUpdate: target <- eps * target + (1 - eps) * online
-alpha_init: 1.0               # initial temperature (SACLoss's default); 0.01 is the lead of docs/sample_efficiency.md
+alpha_init: 0.01              # initial temperature (SACLoss's own default is 1.0; docs/sample_efficiency.md)
 min_alpha: null
 max_alpha: null
 fixed_alpha: false
-target_entropy: auto          # auto (-dim(A)) or a number
+target_entropy: auto          # auto: target_entropy_per_action_dim * dim(A); or a number
+target_entropy_per_action_dim: -0.5  # SACLoss's own auto target is -1 per action dim
 beta: 0.01                    # KL weight (the paper's tau)
 target_kl: null               # null: fixed beta; a number: beta adapts toward this KL
 prior_update: soft            # soft | hard | step | manual

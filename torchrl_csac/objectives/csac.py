@@ -149,6 +149,8 @@ class CSACLoss(SACLoss):
         >>> sum(v for k, v in out.items() if k.startswith("loss_")).backward()
     """
 
+    num_members: int | None = None  # a single run unless __init__ is given num_members
+
     @dataclass
     class _AcceptedKeys(SACLoss._AcceptedKeys):
         """The tensordict keys CSAC reads and writes: the same as :class:`~torchrl.objectives.SACLoss`'s.

@@ -99,6 +99,9 @@ class DiscreteCSACLoss(DiscreteSACLoss):
     _computes_kl = True  # a categorical policy always has its KL in closed form
 
     # CSACLoss's prior, its schedules, β and the output, shared as they are.
+    num_members = None  # no populations for the discrete loss
+    _per_member = CSACLoss._per_member
+    _member_mean = CSACLoss._member_mean
     _init_prior = CSACLoss._init_prior
     update_prior = CSACLoss.update_prior
     _advance_prior = CSACLoss._advance_prior

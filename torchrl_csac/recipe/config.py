@@ -124,6 +124,7 @@ _SAC_LOSS = {
     "max_alpha": optional(number(0.0, lo_open=True)),
     "fixed_alpha": boolean,
     "target_entropy": _target_entropy,
+    "target_entropy_per_action_dim": lambda v: None if _is_num(v) else "a number (the auto target per action dim)",
 }
 _COMMON_ENV = {
     "task": string,

@@ -49,8 +49,12 @@ _CSAC_KWARGS = _SAC_KWARGS + (
 _TD3_KWARGS = ("num_qvalue_nets", "loss_function", "policy_noise", "noise_clip", "deactivate_vmap")
 
 
-def _kwargs(loss_cfg: Mapping[str, Any], keys) -> dict[str, Any]:
+def _kwargs(loss_cfg: Mapping[str, Any], keys, action_spec=None) -> dict[str, Any]:
     kwargs = {key: loss_cfg[key] for key in keys if key in loss_cfg}
+    # target_entropy=auto: the recipe's per-action-dim target (SACLoss's own "auto" is -dim(A)).
+    per_dim = loss_cfg.get("target_entropy_per_action_dim")
+    if kwargs.get("target_entropy") == "auto" and per_dim is not None and action_spec is not None:
+        kwargs["target_entropy"] = float(per_dim) * action_spec.shape[-1]
     kwargs.update(dict(loss_cfg.get("extra_kwargs") or {}))
     return kwargs
 
@@ -70,14 +74,14 @@ def make_loss(
     if name == "csac" or (name == "sac" and members > 1):
         from torchrl_csac import CSACLoss
 
-        kwargs = _kwargs(loss_cfg, _CSAC_KWARGS if name == "csac" else _SAC_KWARGS)
+        kwargs = _kwargs(loss_cfg, _CSAC_KWARGS if name == "csac" else _SAC_KWARGS, action_spec)
         if name == "sac":
             kwargs.update(beta=0.0, compute_kl=False)
         if members > 1:
             kwargs["num_members"] = members
         loss = CSACLoss(actor, qvalue, delay_qvalue=True, **kwargs)
     elif name == "sac":
-        loss = SACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _SAC_KWARGS))
+        loss = SACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _SAC_KWARGS, action_spec))
     elif name == "td3":
         loss = TD3Loss(
             actor,

@@ -207,6 +207,8 @@ def discover_runs(
             dirs.add(cfg_file.parent.parent.resolve())
     runs = []
     for d in sorted(dirs):
+        if _is_population_folder(d):  # its members (members/seed<N>/) are the runs
+            continue
         run = load_run(d, group_by=group_by, env_by=env_by, tags=tags)
         if metric not in run.curves:
             log(f"skipped {run.run_dir}: no '{metric}' scalars")
@@ -215,6 +217,13 @@ def discover_runs(
     if not keep_duplicates:
         runs = dedupe_runs(runs, metric=metric, log=log)
     return runs
+
+
+def _is_population_folder(run_dir: Path) -> bool:
+    from omegaconf import OmegaConf
+
+    population = _select(OmegaConf.load(run_dir / ".hydra" / "config.yaml"), "population")
+    return isinstance(population, int) and population > 1
 
 
 def dedupe_runs(runs: Sequence[Run], *, metric: str = EVAL_TAG, log=print) -> list[Run]:

@@ -1,0 +1,141 @@
+"""Population training throughput: seed-updates per second of one batched update of K members
+against a single run's update, with the fraction of this CPU's matmul bound each reaches.
+
+    python benchmarks/bench_population.py                 # K = 1, 2, 5, 10; eager and compiled; 1 thread
+    python benchmarks/bench_population.py --threads 1 2 --members 1 5
+
+Each row builds the recipe's networks, loss, optimiser and update (``recipes/train.py``'s
+``make_update``) for HalfCheetah-v4 (2x256 MLPs, batch 256 per member) and times the update on a
+fixed ``[K, 256]`` batch: the median over ``--repeats`` blocks of ``--updates`` updates. ``single``
+is the single run's update (TorchRL's ``SACLoss`` / our ``CSACLoss``, as ``population=1`` builds
+it); ``K=n`` is ``population=n``'s. The ratio is seed-updates/s over the single run's, measured
+in the same process one after the other. The matmul bound is the FLOP count of one update
+(counted from the passes it makes, see ``_matmul_flops``) over the rate of one large matmul on the same threads.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "recipes"))
+
+
+def _matmul_gflops(threads: int) -> float:
+    torch.set_num_threads(threads)
+    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
+    for _ in range(3):
+        a @ b
+    best = float("inf")
+    for _ in range(5):
+        t = time.perf_counter()
+        for _ in range(10):
+            a @ b
+        best = min(best, (time.perf_counter() - t) / 10)
+    return 2 * 1024**3 / best / 1e9
+
+
+def _build(loss_name: str, members: int, compiled: bool):
+    from omegaconf import OmegaConf
+    from tensordict import TensorDict
+    from train import make_update
+
+    from torchrl_csac.recipe.envs import make_env
+    from torchrl_csac.recipe.losses import compile_update, make_loss, make_optimizer, population_scale
+    from torchrl_csac.recipe.models import make_actor_critic
+
+    conf = ROOT / "conf"
+    net_cfg = OmegaConf.to_container(OmegaConf.load(conf / "network" / "mlp.yaml"))
+    loss_cfg = OmegaConf.to_container(OmegaConf.load(conf / "loss" / f"{loss_name}.yaml"))
+    loss_cfg["deactivate_vmap"] = not compiled
+    optim_cfg = OmegaConf.to_container(OmegaConf.load(conf / "optim" / "adam.yaml"))
+    env = make_env({"task": "HalfCheetah", "version": "v4", "max_episode_steps": 1000}, num_envs=members)
+    actor, qvalue, _ = make_actor_critic(net_cfg, env, compiled=compiled, members=members)
+    loss, target_updater = make_loss(loss_cfg, actor, qvalue, env.action_spec_unbatched, members=members)
+    optimizer = make_optimizer(optim_cfg, loss)
+    update = make_update(loss, optimizer, target_updater, scale=population_scale(loss, members))
+    update = compile_update(update, {"enabled": compiled, "mode": None, "cudagraphs": False,
+                                     "module_guards": False}, loss)
+    obs, act = env.observation_spec_unbatched["observation"].shape[-1], env.action_spec_unbatched.shape[-1]
+    if not env.is_closed:
+        env.close()
+    shape = (members, 256) if members > 1 else (256,)
+    batch = TensorDict({
+        "observation": torch.randn(*shape, obs), "action": torch.rand(*shape, act) * 2 - 1,
+        "next": {"observation": torch.randn(*shape, obs), "reward": torch.randn(*shape, 1),
+                 "done": torch.zeros(*shape, 1, dtype=torch.bool),
+                 "terminated": torch.zeros(*shape, 1, dtype=torch.bool)},
+    }, shape)
+    return update, batch.select(*loss.in_keys)
+
+
+def _matmul_flops(loss_name: str, members: int, obs: int = 17, act: int = 6, hidden: int = 256, batch: int = 256) -> int:
+    """Matmul FLOPs of one update (2x256 MLPs, two critics), counted from the passes it makes:
+    forward (F), and backward for the weights and inputs (2F) or the inputs only (F).
+
+    * target: actor on s' (F), two target critics on (s', a') (2F);
+    * critic loss: two critics on (s, a), forward and backward (2 x 3F);
+    * actor loss: actor on s (3F), two critics on (s, a~) with their weights detached (2 x 2F);
+    * CSAC adds the prior's no-grad pass over [s; s'] (2F of the actor).
+    """
+    layer_sizes = [hidden * hidden, hidden]  # h->h, h->out (times out features below)
+    actor = 2 * batch * (obs * hidden + layer_sizes[0] + hidden * 2 * act)
+    critic = 2 * batch * ((obs + act) * hidden + layer_sizes[0] + hidden)
+    total = 4 * actor + 12 * critic + (2 * actor if loss_name == "csac" else 0)
+    return members * total
+
+
+def bench(loss_name: str, members: int, compiled: bool, *, updates: int, repeats: int) -> tuple[float, int]:
+    """Median seconds per update, and the update's matmul FLOPs."""
+    torch.manual_seed(0)
+    update, batch = _build(loss_name, members, compiled)
+    for _ in range(10 if compiled else 3):  # compile, warm up
+        update(batch)
+    blocks = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(updates):
+            update(batch)
+        blocks.append((time.perf_counter() - t) / updates)
+    return statistics.median(blocks), _matmul_flops(loss_name, members)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--loss", nargs="+", default=["sac", "csac"])
+    parser.add_argument("--members", nargs="+", type=int, default=[1, 2, 5, 10])
+    parser.add_argument("--threads", nargs="+", type=int, default=[1])
+    parser.add_argument("--modes", nargs="+", default=["eager", "compiled"])
+    parser.add_argument("--updates", type=int, default=30)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads available; "
+          f"median of {args.repeats} blocks of {args.updates} updates; batch 256 per member")
+    print("| loss | mode | threads | K | ms / update | seed-updates/s | vs single | matmul bound |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    for threads in args.threads:
+        gflops = _matmul_gflops(threads)
+        for loss_name in args.loss:
+            for mode in args.modes:
+                single = None
+                for members in args.members:
+                    seconds, flops = bench(loss_name, members, mode == "compiled",
+                                           updates=args.updates, repeats=args.repeats)
+                    rate = members / seconds
+                    single = rate if members == 1 else single
+                    bound = flops / seconds / 1e9 / gflops
+                    label = "single" if members == 1 else f"K={members}"
+                    ratio = f"{rate / single:.2f}x" if single else "-"
+                    print(f"| {loss_name} | {mode} | {threads} | {label} | {seconds * 1e3:.2f} | {rate:.0f} | "
+                          f"{ratio} | {bound:.0%} |", flush=True)
+        print(f"(matmul rate on {threads} thread(s): {gflops:.0f} GFLOP/s)")
+
+
+if __name__ == "__main__":
+    main()
