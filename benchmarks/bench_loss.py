@@ -19,7 +19,12 @@ compiled with the rest in the compiled rows) is timed in the same rounds: ``floo
 is timed inside the update, not alone: alone, its weights and buffers stay hot in the cache and it
 takes markedly less time than it can inside an update.
 
-    python benchmarks/bench_loss.py [--repeats 15] [--updates 50] [--no-compile]
+    python benchmarks/bench_loss.py [--repeats 15] [--updates 50] [--no-compile] [--no-discrete]
+
+The discrete pair, DiscreteCSACLoss vs TorchRL's DiscreteSACLoss, follows at CartPole sizes (4
+observations, 2 actions; a categorical actor and a critic with one value per action, 2x256 ReLU
+MLPs as the recipe's env=cartpole builds them, batch 256), with its own floor: a DiscreteSACLoss
+update plus the prior's no-grad pass over [s; s'].
 """
 
 from __future__ import annotations
@@ -35,11 +40,11 @@ from tensordict import TensorDict
 from tensordict.nn import NormalParamExtractor, TensorDictModule
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
-from torchrl.data import Bounded
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
-from torchrl.objectives import SACLoss, SoftUpdate
+from torchrl.data import Bounded, OneHot
+from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.objectives import DiscreteSACLoss, SACLoss, SoftUpdate
 
-from torchrl_csac import CSACLoss
+from torchrl_csac import CSACLoss, DiscreteCSACLoss
 from torchrl_csac.modules import OpaqueReLU
 from torchrl_csac.recipe.losses import compile_update
 
@@ -154,6 +159,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--updates", type=int, default=50)
     parser.add_argument("--no-compile", action="store_true")
+    parser.add_argument("--no-discrete", action="store_true")
     args = parser.parse_args()
     print(f"torch {torch.__version__}, {platform.processor() or platform.machine()}, "
           f"{torch.get_num_threads()} default threads; batch {BATCH}, 2x256 MLPs, HalfCheetah sizes")
@@ -202,6 +208,77 @@ def main():
           "+pass = a SAC update that also runs the prior's no-grad forward over [s; s']; "
           "floor = (SAC + pass) / SAC, CSAC/SAC if all else CSAC adds were free;\n"
           "compiled+g = compiled with Dynamo's guards on nn.Module state kept (compile.module_guards=true)")
+    if not args.no_discrete:
+        discrete_rows(args)
+
+
+D_OBS, D_ACT = 4, 2  # CartPole
+
+
+def make_discrete_update(loss_cls, compiled: bool, loop_critics: bool = False, prior_pass: bool = False):
+    relu = OpaqueReLU if compiled else nn.ReLU
+    def net(out):
+        return MLP(D_OBS, out, num_cells=CELLS, activation_class=relu)
+    spec = OneHot(D_ACT)
+    actor = ProbabilisticActor(TensorDictModule(net(D_ACT), in_keys=["observation"], out_keys=["logits"]),
+                               in_keys=["logits"], spec=spec, distribution_class=OneHotCategorical)
+    qvalue = ValueOperator(net(D_ACT), in_keys=["observation"], out_keys=["action_value"])
+    prior_net = net(D_ACT)
+    loss = loss_cls(actor, qvalue, action_space=spec, num_actions=D_ACT, loss_function="l2",
+                    deactivate_vmap=loop_critics)
+    loss.make_value_estimator(gamma=0.99)
+    updater = SoftUpdate(loss, eps=0.995)
+    optim = torch.optim.Adam(loss.parameters(), lr=3e-4, fused=True)
+
+    def step(batch):
+        prior_out = None
+        if prior_pass:
+            with torch.no_grad():
+                prior_out = prior_net(torch.cat([batch["observation"], batch["next", "observation"]]))
+        out = loss(batch)
+        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
+        optim.zero_grad(set_to_none=False)
+        total.backward()
+        return out, prior_out
+
+    fwd_bwd = compile_update(step, {**RECIPE_COMPILE, "enabled": compiled}, loss)
+
+    def update(batch):
+        fwd_bwd(batch)
+        optim.step()
+        updater.step()
+
+    return update
+
+
+def discrete_rows(args) -> None:
+    batch = TensorDict({
+        "observation": torch.randn(BATCH, D_OBS),
+        "action": torch.nn.functional.one_hot(torch.randint(D_ACT, (BATCH,)), D_ACT),
+        "next": {"observation": torch.randn(BATCH, D_OBS), "reward": torch.randn(BATCH, 1),
+                 "done": torch.zeros(BATCH, 1, dtype=torch.bool),
+                 "terminated": torch.zeros(BATCH, 1, dtype=torch.bool)},
+    }, [BATCH])
+    print(f"\ndiscrete (CartPole sizes: {D_OBS} observations, {D_ACT} actions), 1 thread")
+    print(f"{'mode':11s}{'critics':>8s}{'SAC ms':>9s}{'CSAC ms':>9s}{'CSAC/SAC':>10s}{'+pass ms':>10s}{'floor':>7s}")
+    torch.set_num_threads(1)
+    configs = [("eager", False, False), ("eager", False, True)]
+    configs += [] if args.no_compile else [("compiled", True, False)]
+    for mode, compiled, loop in configs:
+        torch._dynamo.reset()
+        timed = {"SAC": make_discrete_update(DiscreteSACLoss, compiled, loop),
+                 "CSAC": make_discrete_update(DiscreteCSACLoss, compiled, loop),
+                 "SAC+pass": make_discrete_update(DiscreteSACLoss, compiled, loop, prior_pass=True)}
+        for fn in timed.values():
+            time_updates(fn, batch, 10)
+        times = {name: [] for name in timed}
+        for _ in range(args.repeats):
+            for name, fn in timed.items():
+                times[name].append(time_updates(fn, batch, args.updates))
+        med = {name: statistics.median(t) for name, t in times.items()}
+        print(f"{mode:11s}{'loop' if loop else 'vmap':>8s}{med['SAC'] * 1e3:>9.2f}{med['CSAC'] * 1e3:>9.2f}"
+              f"{med['CSAC'] / med['SAC']:>10.3f}{med['SAC+pass'] * 1e3:>10.2f}{med['SAC+pass'] / med['SAC']:>7.3f}",
+              flush=True)
 
 
 if __name__ == "__main__":

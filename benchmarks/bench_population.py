@@ -75,7 +75,8 @@ def _build(loss_name: str, members: int, compiled: bool):
     return update, batch.select(*loss.in_keys)
 
 
-def _matmul_flops(loss_name: str, members: int, obs: int = 17, act: int = 6, hidden: int = 256, batch: int = 256) -> int:
+def _matmul_flops(loss_name: str, members: int, obs: int = 17, act: int = 6, hidden: int = 256,
+                  batch: int = 256) -> int:
     """Matmul FLOPs of one update (2x256 MLPs, two critics), counted from the passes it makes:
     forward (F), and backward for the weights and inputs (2F) or the inputs only (F).
 
@@ -84,9 +85,8 @@ def _matmul_flops(loss_name: str, members: int, obs: int = 17, act: int = 6, hid
     * actor loss: actor on s (3F), two critics on (s, a~) with their weights detached (2 x 2F);
     * CSAC adds the prior's no-grad pass over [s; s'] (2F of the actor).
     """
-    layer_sizes = [hidden * hidden, hidden]  # h->h, h->out (times out features below)
-    actor = 2 * batch * (obs * hidden + layer_sizes[0] + hidden * 2 * act)
-    critic = 2 * batch * ((obs + act) * hidden + layer_sizes[0] + hidden)
+    actor = 2 * batch * (obs * hidden + hidden * hidden + hidden * 2 * act)
+    critic = 2 * batch * ((obs + act) * hidden + hidden * hidden + hidden)
     total = 4 * actor + 12 * critic + (2 * actor if loss_name == "csac" else 0)
     return members * total
 

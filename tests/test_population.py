@@ -252,3 +252,26 @@ def test_each_population_member_learns_pendulum(tmp_path):
     for member in ("seed0", "seed1", "seed2"):
         final = csv_scalar(run / "members" / member, "eval/return")[-1][1]
         assert final > -600.0, (member, final)  # a random policy scores about -1200
+
+
+def test_population_evaluation_counts_each_members_first_episode_to_its_own_end():
+    """The members step together and stop once all have finished: each member's return and length
+    are those of its first episode in a full-length rollout of the batched env (same seeds)."""
+    from tensordict.nn import TensorDictModule
+
+    from torchrl_csac.recipe.envs import make_env
+    from torchrl_csac.recipe.population import evaluate_population
+
+    env_cfg = {"task": "Hopper", "version": "v4", "max_episode_steps": 1000}
+    policy = TensorDictModule(lambda obs: 0.3 * torch.tanh(obs[..., :3]), in_keys=["observation"],
+                              out_keys=["action"])
+    (result,) = [evaluate_population(make_env(env_cfg, num_envs=3, seed=7), policy, members=3, episodes=1,
+                                     max_steps=1000)]
+    rollout = make_env(env_cfg, num_envs=3, seed=7).rollout(1000, policy, break_when_any_done=False)
+    done = rollout["next", "done"].squeeze(-1).long()
+    first = (done.cumsum(1) - done) == 0  # steps up to and including each member's first done
+    lengths = first.sum(1)
+    returns = (rollout["next", "reward"].squeeze(-1) * first).sum(1)
+    assert [r["length"] for r in result] == lengths.tolist()
+    assert [r["return"] for r in result] == pytest.approx(returns.tolist(), rel=1e-5)
+    assert len(set(lengths.tolist())) > 1 and lengths.max() < 1000  # each ended at its own termination

@@ -84,6 +84,10 @@ def test_compile_auto_compiles_only_runs_that_learn_long_enough(learning_frames,
 )
 def test_every_group_option_composes_and_validates(group, option):
     overrides = [f"{group}={option}"]
+    if (group, option) == ("env", "cartpole"):  # discrete actions: the discrete losses
+        overrides.append("loss=discrete_csac")
+    if group == "loss" and option.startswith("discrete_"):
+        overrides.append("env=cartpole")
     if (group, option) == ("replay_buffer", "prioritized"):
         from torchrl_csac.recipe.replay import prioritized_available
 
@@ -230,3 +234,15 @@ def test_torchrl_sac_trainer_trains_csac_by_switching_the_loss(tmp_path):
         cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=280,
     )
     assert proc.returncode == 0 and "CSAC-TRAINER-OK" in proc.stdout, proc.stderr[-3000:]
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (("env=cartpole", "loss=sac"),
+     "loss.name='sac' is not allowed: expected discrete_sac, discrete_csac for CartPole-v1"),
+    (("env=pendulum", "loss=discrete_csac"), "loss.name='discrete_csac' is not allowed: expected csac, sac or td3"),
+    (("env=cartpole", "loss=discrete_sac", "population=2"), "population=2 is not allowed: expected 1 with loss"),
+])
+def test_a_loss_that_does_not_fit_the_action_space_fails_in_one_line(overrides, message):
+    with pytest.raises(ConfigError) as err:
+        validate(compose(*overrides))
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)

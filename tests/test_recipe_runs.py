@@ -237,3 +237,26 @@ def test_tiny_run_of_each_loss_with_a_multiprocess_collector(tmp_path, loss, col
     proc = run_train(run, *TINY, f"loss={loss}", f"collector={collector}")
     assert "finished: 400 frames" in proc.stdout, proc.stdout
     _assert_trained(run)
+
+
+@pytest.mark.parametrize("loss", ["discrete_csac", "discrete_sac"])
+def test_tiny_cartpole_run_of_each_discrete_loss(tmp_path, loss):
+    run = tmp_path / "run"
+    summary = train_in_process(run, *TINY, "env=cartpole", f"loss={loss}")
+    assert summary["frames"] == 400
+    _assert_trained(run)
+    if loss == "discrete_csac":
+        assert csv_scalar(run, "train/kl")
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_discrete_csac_learns_cartpole_within_6000_frames(tmp_path):
+    """A random policy balances CartPole for about 20 steps; 150 over five deterministic episodes
+    is a policy that balances, not luck."""
+    run = tmp_path / "run"
+    train_in_process(run, "env=cartpole", "loss=discrete_csac", "total_frames=6000",
+                     "collector.init_random_frames=1000", "collector.frames_per_batch=500",
+                     "network.hidden_sizes=[64,64]", "eval.every_frames=1000", "eval.episodes=5",
+                     "logger=csv", "progress_bar=false", "compile.enabled=false")
+    assert csv_scalar(run, "eval/return")[-1][1] > 150.0

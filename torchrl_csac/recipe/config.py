@@ -149,17 +149,25 @@ ENV_SCHEMAS = {
 # The Python package each robot builder needs (the `robots` extra).
 _ROBOT_PACKAGES = {"pandareach": ("panda_gym", "panda-gym"), "quadx_waypoints": ("PyFlyt", "PyFlyt")}
 
+_PRIOR_KEYS = {
+    "beta": number(0.0),
+    "target_kl": optional(number(0.0, lo_open=True)),
+    "prior_update": one_of("soft", "hard", "step", "manual"),
+    "prior_tau": number(0.0, 1.0, lo_open=True),
+    "prior_period": integer(1),
+}
+_DISCRETE_SAC_LOSS = {
+    **{k: v for k, v in _SAC_LOSS.items() if k != "target_entropy_per_action_dim"},
+    "target_entropy_weight": number(0.0, lo_open=True),
+}
+#: Losses for discrete action spaces (a categorical actor, one Q value per action).
+DISCRETE_LOSSES = ("discrete_sac", "discrete_csac")
+
 LOSS_SCHEMAS = {
     "sac": _SAC_LOSS,
-    "csac": {
-        **_SAC_LOSS,
-        "beta": number(0.0),
-        "target_kl": optional(number(0.0, lo_open=True)),
-        "prior_update": one_of("soft", "hard", "step", "manual"),
-        "prior_tau": number(0.0, 1.0, lo_open=True),
-        "prior_period": integer(1),
-        "kl_estimator": one_of("exact", "sample"),
-    },
+    "csac": {**_SAC_LOSS, **_PRIOR_KEYS, "kl_estimator": one_of("exact", "sample")},
+    "discrete_sac": _DISCRETE_SAC_LOSS,
+    "discrete_csac": {**_DISCRETE_SAC_LOSS, **_PRIOR_KEYS},
     "td3": {
         **_COMMON_LOSS,
         "policy_noise": number(0.0),
@@ -339,7 +347,9 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
     cfg.pop("hydra", None)
     loss = cfg.get("loss")
     if not isinstance(loss, Mapping):
-        raise ConfigError("loss is missing: choose loss=csac, loss=sac or loss=td3")
+        raise ConfigError(
+            "loss is missing: choose loss=csac, loss=sac, loss=td3, loss=discrete_csac or loss=discrete_sac"
+        )
     name = loss.get("name")
     if name not in LOSS_SCHEMAS:
         _fail("loss.name", name, one_of(*LOSS_SCHEMAS)(None))
@@ -393,8 +403,10 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
     if loss_cfg.get("min_alpha") is not None and loss_cfg.get("max_alpha") is not None:
         if loss_cfg["min_alpha"] > loss_cfg["max_alpha"]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
-    if loss_cfg["name"] == "csac" and loss_cfg["target_kl"] is not None and loss_cfg["beta"] <= 0:
+    if loss_cfg["name"] in ("csac", "discrete_csac") and loss_cfg["target_kl"] is not None and loss_cfg["beta"] <= 0:
         _fail("loss.beta", loss_cfg["beta"], "a number > 0 when loss.target_kl is set (beta adapts in log space)")
+    if loss_cfg["name"] in DISCRETE_LOSSES and cfg["population"] > 1:
+        _fail("population", cfg["population"], f"1 with loss={loss_cfg['name']} (populations are continuous-action)")
     _check_population(cfg)
     _check_frame_budget(cfg["total_frames"], col["init_random_frames"], resumed_frames)
     if cfg["compile"]["enabled"] == "auto":
@@ -437,4 +449,18 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         close = [k for k in gymnasium.registry if k.split("-")[0] == cfg["env"]["task"]]
         hint = f"one of {', '.join(sorted(close))}" if close else "a registered gymnasium id (task-version)"
         raise ConfigError(f"env.task/env.version={env_name!r} is not a gymnasium environment: expected {hint}")
+    _check_action_space(env_name, loss_cfg["name"], cfg["env"].get("kwargs") or {})
     return cfg
+
+
+def _check_action_space(env_name: str, loss_name: str, env_kwargs: Mapping[str, Any]) -> None:
+    """A discrete loss needs a discrete action space, the other losses a continuous (Box) one."""
+    import gymnasium
+
+    env = gymnasium.make(env_name, **env_kwargs)
+    discrete = isinstance(env.action_space, gymnasium.spaces.Discrete)
+    env.close()
+    if discrete != (loss_name in DISCRETE_LOSSES):
+        allowed = ", ".join(DISCRETE_LOSSES) if discrete else "csac, sac or td3"
+        _fail("loss.name", loss_name, f"{allowed} for {env_name}, whose actions are "
+              f"{'discrete' if discrete else 'continuous'}")

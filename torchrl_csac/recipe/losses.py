@@ -1,4 +1,5 @@
-"""Loss builders: ``csac`` (ours), ``sac`` (TorchRL's ``SACLoss``) and ``td3`` (TorchRL's ``TD3Loss``).
+"""Loss builders: ``csac`` (ours), ``sac`` (TorchRL's ``SACLoss``) and ``td3`` (TorchRL's ``TD3Loss``);
+for discrete actions, ``discrete_csac`` (ours) and ``discrete_sac`` (TorchRL's ``DiscreteSACLoss``).
 
 All three get the same networks, optimiser and value estimator, and their target critics move
 with the same ``SoftUpdate``; only the objective differs.
@@ -10,7 +11,7 @@ from typing import Any
 
 import torch
 from torch import nn
-from torchrl.objectives import LossModule, SACLoss, SoftUpdate, TD3Loss, ValueEstimators
+from torchrl.objectives import DiscreteSACLoss, LossModule, SACLoss, SoftUpdate, TD3Loss, ValueEstimators
 
 __all__ = [
     "LOSSES",
@@ -24,7 +25,7 @@ __all__ = [
     "compile_update",
 ]
 
-LOSSES = ("csac", "sac", "td3")
+LOSSES = ("csac", "sac", "td3", "discrete_csac", "discrete_sac")
 VALUE_ESTIMATORS = {"td0": ValueEstimators.TD0, "td1": ValueEstimators.TD1, "td_lambda": ValueEstimators.TDLambda}
 
 # Config keys of conf/loss/*.yaml that are constructor arguments, per loss.
@@ -46,6 +47,9 @@ _CSAC_KWARGS = _SAC_KWARGS + (
     "prior_period",
     "kl_estimator",
 )
+_DISCRETE_SAC_KWARGS = tuple(k for k in _SAC_KWARGS if k != "target_entropy") + (
+    "target_entropy", "target_entropy_weight")
+_DISCRETE_CSAC_KWARGS = _DISCRETE_SAC_KWARGS + ("beta", "target_kl", "prior_update", "prior_tau", "prior_period")
 _TD3_KWARGS = ("num_qvalue_nets", "loss_function", "policy_noise", "noise_clip", "deactivate_vmap")
 
 
@@ -82,6 +86,13 @@ def make_loss(
         loss = CSACLoss(actor, qvalue, delay_qvalue=True, **kwargs)
     elif name == "sac":
         loss = SACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _SAC_KWARGS, action_spec))
+    elif name in ("discrete_sac", "discrete_csac"):
+        from torchrl_csac import DiscreteCSACLoss
+
+        kwargs = _kwargs(loss_cfg, _DISCRETE_CSAC_KWARGS if name == "discrete_csac" else _DISCRETE_SAC_KWARGS)
+        cls = DiscreteCSACLoss if name == "discrete_csac" else DiscreteSACLoss
+        loss = cls(actor, qvalue, action_space=action_spec, num_actions=action_spec.space.n, delay_qvalue=True,
+                   **kwargs)
     elif name == "td3":
         loss = TD3Loss(
             actor,
@@ -159,8 +170,8 @@ def compile_update(update, compile_cfg: Mapping[str, Any], loss: LossModule):
     at every call, unguarded.
     """
     if compile_cfg["enabled"]:
-        if isinstance(loss, SACLoss):
-            loss.target_entropy  # SACLoss registers this buffer on first access
+        if isinstance(loss, (SACLoss, DiscreteSACLoss)):
+            loss.target_entropy  # the SAC losses register this buffer on first access
         from torch._inductor import list_mode_options
 
         options = dict(list_mode_options(compile_cfg["mode"] or "default"))

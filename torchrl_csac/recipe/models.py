@@ -6,6 +6,9 @@
   Gaussian noise (``AdditiveGaussianModule``), switched off under ``ExplorationType.DETERMINISTIC``.
 * critic: ``MLP([observation, action]) -> state_action_value``; the losses make the
   ``num_qvalue_nets`` copies themselves.
+* discrete actions (``loss=discrete_csac|discrete_sac``): ``MLP -> logits -> OneHotCategorical``
+  actor (deterministic actions: the most likely one) and ``MLP(observation) -> action_value``,
+  one value per action.
 
 Networks for a compiled update (``compiled=True``) use :class:`OpaqueReLU` in place of
 ``nn.ReLU``: the same function and gradient, hidden from inductor (see its docstring for why).
@@ -28,7 +31,7 @@ from torchrl.modules import (
     TanhModule,
     ValueOperator,
 )
-from torchrl.modules.distributions import TanhNormal
+from torchrl.modules.distributions import OneHotCategorical, TanhNormal
 
 from torchrl_csac.modules import EnsembleMLP, OpaqueReLU, TanhLogStdNormalParams
 
@@ -83,6 +86,8 @@ def make_actor_critic(
     then the population's env, batched over the K members.
     """
     action_spec = env.action_spec_unbatched.to(device)
+    if action_spec.domain == "discrete":
+        return _categorical_actor_critic(net_cfg, env, action_spec, device, compiled)
     action_dim = action_spec.shape[-1]
     obs_dim = env.observation_spec_unbatched["observation"].shape[-1]
     ensemble = {"members": members}
@@ -133,3 +138,24 @@ def make_actor_critic(
         actor(td)
         qvalue(td)
     return actor, qvalue, exploration_policy
+
+
+def _categorical_actor_critic(net_cfg, env, action_spec, device, compiled):
+    """The discrete actor (logits -> ``OneHotCategorical``, the action spec's one-hot layout) and a
+    critic with one Q value per action; the actor is also the exploration policy."""
+    num_actions = action_spec.space.n
+    actor = ProbabilisticActor(
+        TensorDictModule(_mlp(net_cfg, num_actions, device, compiled), in_keys=["observation"], out_keys=["logits"]),
+        in_keys=["logits"],
+        spec=action_spec,
+        distribution_class=OneHotCategorical,
+        default_interaction_type=InteractionType.RANDOM,
+        return_log_prob=False,
+    )
+    qvalue = ValueOperator(_mlp(net_cfg, num_actions, device, compiled), in_keys=["observation"],
+                           out_keys=["action_value"])
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        td = env.fake_tensordict().to(device)
+        actor(td)
+        qvalue(td)
+    return actor, qvalue, actor

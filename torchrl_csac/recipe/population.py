@@ -62,19 +62,29 @@ class MemberReplayBuffers:
 
 @torch.no_grad()
 def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: int) -> list[dict[str, float]]:
-    """Each member's deterministic evaluation on its own env of the batched ``env``: the return
-    and length of ``episodes`` complete episodes (each member's first episode in every rollout;
-    a member that finished early waits, its later steps are not counted)."""
+    """Each member's deterministic evaluation on its own env of the batched ``env``: the mean and
+    std return and the mean length of ``episodes`` complete episodes. The members step together;
+    one that finished early is reset and keeps stepping (its later steps are not counted) until
+    every member has finished its episode or ``max_steps`` is reached."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     returns, lengths = [], []
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(episodes):
-            rollout = env.rollout(max_steps, policy, break_when_any_done=False, auto_cast_to_device=True)
-            done = rollout["next", "done"].squeeze(-1).to(torch.int64)  # [K, T]
-            counted = (done.cumsum(1) - done) == 0  # up to and including the first done
-            returns.append((rollout["next", "reward"].squeeze(-1) * counted).sum(1))
-            lengths.append(counted.sum(1).float())
+            ret, length = torch.zeros(members), torch.zeros(members)
+            finished = torch.zeros(members, dtype=torch.bool)
+            td = env.reset()
+            for _ in range(max_steps):
+                td, next_td = env.step_and_maybe_reset(policy(td))
+                counted = ~finished
+                ret += td["next", "reward"].reshape(members).cpu() * counted
+                length += counted
+                finished |= td["next", "done"].reshape(members).cpu()
+                if finished.all():
+                    break
+                td = next_td
+            returns.append(ret)
+            lengths.append(length)
     ret, length = torch.stack(returns, 1), torch.stack(lengths, 1)  # [K, episodes]
     return [
         {
