@@ -770,3 +770,53 @@ def test_missing_tensordict_key_raises_keyerror_naming_it():
 def test_docstring_example_runs():
     result = doctest.testmod(torchrl_csac.objectives.csac, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def _paper_and_sac(alpha: float):
+    """``loss=csac_paper``'s CSACLoss and a SACLoss with a fixed temperature ``alpha``, on the same
+    weights (the recipe's networks at test sizes)."""
+    torch.manual_seed(0)
+    actor, qvalue = make_actor(), make_qvalue()
+    paper = CSACLoss(actor, qvalue, beta=0.5, fixed_alpha=True, alpha_init=0.2, prior_update="step",
+                     kl_estimator="sample", kl_prior_grad=False, loss_function="l2")
+    sac = SACLoss(actor, qvalue, fixed_alpha=True, alpha_init=alpha, loss_function="l2")
+    sac.load_state_dict({k: v for k, v in paper.state_dict().items() if k in sac.state_dict() and "alpha" not in k},
+                        strict=False)
+    for loss in (paper, sac):
+        loss.make_value_estimator(gamma=0.99)
+    return paper, sac
+
+
+def test_paper_variant_actor_gradient_is_sac_with_fixed_alpha_0_7():
+    """With a per-step prior copy and log pi_0 taken without gradient, the actor loss
+    (0.2 + 0.5) log pi - 0.5 log pi_0 - min Q has SAC's actor gradient at alpha = 0.7."""
+    paper, sac = _paper_and_sac(0.7)
+    batch = make_batch(64)
+    grads = []
+    for loss in (paper, sac):
+        torch.manual_seed(3)
+        if loss is paper:
+            loss._advance_prior()  # the step copy forward would make before the loss terms
+            loss_actor, _ = loss.actor_loss(batch.clone())
+        else:
+            loss_actor, _ = loss.actor_loss(batch.clone())
+        grads.append(torch.autograd.grad(loss_actor, list(loss.actor_network_params.values(True, True))))
+    for g_paper, g_sac in zip(*grads):
+        torch.testing.assert_close(g_paper, g_sac, rtol=1e-5, atol=1e-6)
+
+
+def test_paper_variant_critic_target_is_sac_with_fixed_alpha_0_2():
+    """The copied prior makes log pi - log pi_0 exactly 0 at s': the target is SAC's at alpha = 0.2."""
+    paper, sac = _paper_and_sac(0.2)
+    batch = make_batch(64, done_every=9)
+    paper._advance_prior()
+    targets = []
+    for loss in (paper, sac):
+        torch.manual_seed(4)
+        targets.append(loss._compute_target_v2(batch.clone()))
+    torch.testing.assert_close(targets[0], targets[1], rtol=0, atol=0)
+
+
+def test_kl_prior_grad_false_needs_the_sampled_kl():
+    with pytest.raises(ValueError, match="kl_prior_grad=False needs kl_estimator='sample'"):
+        CSACLoss(make_actor(), make_qvalue(), kl_prior_grad=False)

@@ -18,5 +18,6 @@ prior_update: soft            # soft | hard | step | manual
 prior_tau: 0.005              # soft: prior <- (1 - tau) * prior + tau * policy after each update
 prior_period: 1000            # hard: prior <- policy every prior_period updates
 kl_estimator: exact           # exact | sample
+kl_prior_grad: true           # sample only: false scores log pi_0 at the detached sample (csac_paper)
 deactivate_vmap: null         # null: loop over the critics in eager (as sac.yaml; about as fast as vmap for CSAC), vmap when compiled
 extra_kwargs: {}              # any other CSACLoss / SACLoss keyword argument

@@ -86,6 +86,10 @@ class CSACLoss(SACLoss):
             distributions (a tanh squashing shared by both policies leaves the KL unchanged);
             ``"sample"`` uses :math:`\log\pi(a|s) - \log\pi_0(a|s)` at the reparameterised action,
             scored on its pre-squash sample. Defaults to ``"exact"``.
+        kl_prior_grad (bool, optional): with ``kl_estimator="sample"``, ``False`` scores
+            :math:`\log\pi_0` at the detached sample, so the KL's gradient flows through
+            :math:`\log\pi` alone, as in the first author's public code (``loss=csac_paper`` of
+            the recipe). Defaults to ``True``.
         compute_kl (bool, optional): ``False`` never computes the KL (no prior pass, no ``kl``
             metric); needs ``beta=0`` without ``target_kl``: the loss is then SACLoss, which is how
             a population of SAC runs is built. Defaults to ``None`` (computed whenever the
@@ -182,6 +186,7 @@ class CSACLoss(SACLoss):
         prior_tau: float = 0.005,
         prior_period: int = 1000,
         kl_estimator: str = "exact",
+        kl_prior_grad: bool = True,
         compute_kl: bool | None = None,
         num_members: int | None = None,
         **kwargs,
@@ -207,7 +212,9 @@ class CSACLoss(SACLoss):
                 self.register_buffer("log_alpha", log_alpha)
         self._computes_kl = computes_kl
         self._actor_pass = actor_pass(self.actor_network)
-        self.kl_estimator = kl_estimator
+        if not kl_prior_grad and kl_estimator != "sample":
+            raise ValueError("kl_prior_grad=False needs kl_estimator='sample': the exact KL has no sample to detach")
+        self.kl_estimator, self.kl_prior_grad = kl_estimator, bool(kl_prior_grad)
         self._init_prior(beta, target_kl, prior_update, prior_tau, prior_period)
 
     def _make_vmap(self) -> None:
@@ -325,7 +332,8 @@ class CSACLoss(SACLoss):
         if not self._computes_kl:  # beta = 0 with a policy that has no KL: SACLoss's draw
             action, log_prob = compute_rsample_log_prob(dist)
             return action, log_prob, torch.zeros_like(log_prob)
-        return rsample_with_kl(dist, self._prior(tensordict) if prior is None else prior, self.kl_estimator)
+        return rsample_with_kl(dist, self._prior(tensordict) if prior is None else prior, self.kl_estimator,
+                               prior_grad=self.kl_prior_grad)
 
     def _q_values(self, tensordict: TensorDictBase, params: TensorDictParams, action=None) -> Tensor:
         """Every critic's value, stacked on a leading dim, at ``action`` (the batch's when ``None``)."""

@@ -29,19 +29,23 @@ CLOSED_FORM_POLICIES = (TanhNormal, IndependentNormal, D.Normal)
 DETERMINISTIC_POLICIES = (Delta, TanhDelta)
 
 
-def rsample_with_kl(dist: D.Distribution, prior: D.Distribution, estimator: str) -> tuple:
+def rsample_with_kl(dist: D.Distribution, prior: D.Distribution, estimator: str, *,
+                    prior_grad: bool = True) -> tuple:
     """Draw ``a ~ π`` reparameterised; return ``a``, ``log π(a)`` and ``KL(π‖π₀)`` per state.
 
     Args:
         dist: π at the states, as the actor builds it.
         prior: π₀ at the same states: its full distribution or only its pre-squash one.
         estimator: ``"exact"`` (closed form where it exists, else sampled) or ``"sample"``.
+        prior_grad: with a sampled KL, ``False`` takes ``log π₀(a)`` (squashed density, at the same
+            sample) as a constant: the KL's value is unchanged and its gradient is that of
+            ``log π(a)`` alone (the exact KL ignores it).
 
     A :class:`~tensordict.nn.CompositeDistribution` is handled head by head, in its own order;
     log-probabilities and KLs are summed over the heads, as TorchRL aggregates log-probabilities.
     """
     if isinstance(dist, CompositeDistribution):
-        return _composite_rsample_with_kl(dist, prior, estimator)
+        return _composite_rsample_with_kl(dist, prior, estimator, prior_grad)
     pre, prior_pre = _pre_squash(dist), _pre_squash(prior)
     if estimator == "exact" and _has_closed_form(pre, prior_pre):
         action, log_prob = compute_rsample_log_prob(dist)
@@ -57,16 +61,23 @@ def rsample_with_kl(dist: D.Distribution, prior: D.Distribution, estimator: str)
         log_prob = base_log_prob - _sum_rightmost(
             transform.log_abs_det_jacobian(preimage, action), len(dist.event_shape)
         )
-        return action, log_prob, base_log_prob - prior_pre.log_prob(preimage)
+        if prior_grad:
+            return action, log_prob, base_log_prob - prior_pre.log_prob(preimage)
+        # log π(a) − log π₀(a) with log π₀(a), Jacobian included, a constant: the same value, and
+        # the gradient of log π(a) alone.
+        jacobian = (base_log_prob - log_prob).detach()
+        return action, log_prob, log_prob - prior_pre.log_prob(preimage.detach()) + jacobian
     action, log_prob = compute_rsample_log_prob(dist)
-    return action, log_prob, log_prob - prior_pre.log_prob(action)
+    return action, log_prob, log_prob - prior_pre.log_prob(action if prior_grad else action.detach())
 
 
-def _composite_rsample_with_kl(dist: CompositeDistribution, prior: CompositeDistribution, estimator: str):
+def _composite_rsample_with_kl(dist: CompositeDistribution, prior: CompositeDistribution, estimator: str,
+                               prior_grad: bool = True):
     samples, log_prob, kl = {}, 0.0, 0.0
     batch_dims = len(dist.batch_shape)
     for name, head in dist.dists.items():
-        samples[name], head_log_prob, head_kl = rsample_with_kl(head, prior.dists[name], estimator)
+        samples[name], head_log_prob, head_kl = rsample_with_kl(head, prior.dists[name], estimator,
+                                                                prior_grad=prior_grad)
         log_prob = log_prob + _per_state(head_log_prob, batch_dims)
         kl = kl + _per_state(head_kl, batch_dims)
     return TensorDict(samples, batch_size=dist.batch_shape), log_prob, kl

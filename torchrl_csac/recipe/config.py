@@ -160,12 +160,14 @@ _DISCRETE_SAC_LOSS = {
     **{k: v for k, v in _SAC_LOSS.items() if k != "target_entropy_per_action_dim"},
     "target_entropy_weight": number(0.0, lo_open=True),
 }
+#: CSACLoss presets: conf/loss/<name>.yaml, built as loss=csac is.
+CSAC_PRESETS = ("csac", "csac_paper")
 #: Losses for discrete action spaces (a categorical actor, one Q value per action).
 DISCRETE_LOSSES = ("discrete_sac", "discrete_csac")
 
-LOSS_SCHEMAS = {
+LOSS_SCHEMAS: dict[str, Any] = {
     "sac": _SAC_LOSS,
-    "csac": {**_SAC_LOSS, **_PRIOR_KEYS, "kl_estimator": one_of("exact", "sample")},
+    "csac": {**_SAC_LOSS, **_PRIOR_KEYS, "kl_estimator": one_of("exact", "sample"), "kl_prior_grad": boolean},
     "discrete_sac": _DISCRETE_SAC_LOSS,
     "discrete_csac": {**_DISCRETE_SAC_LOSS, **_PRIOR_KEYS},
     "td3": {
@@ -176,6 +178,8 @@ LOSS_SCHEMAS = {
         "policy_delay": integer(1),
     },
 }
+
+LOSS_SCHEMAS["csac_paper"] = LOSS_SCHEMAS["csac"]
 
 COLLECTOR_SCHEMA: dict[str, Any] = {
     "type": one_of("single", "multi_sync", "multi_async", "ray"),
@@ -403,8 +407,11 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
     if loss_cfg.get("min_alpha") is not None and loss_cfg.get("max_alpha") is not None:
         if loss_cfg["min_alpha"] > loss_cfg["max_alpha"]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
-    if loss_cfg["name"] in ("csac", "discrete_csac") and loss_cfg["target_kl"] is not None and loss_cfg["beta"] <= 0:
+    if loss_cfg["name"] in (*CSAC_PRESETS, "discrete_csac") and loss_cfg["target_kl"] is not None \
+            and loss_cfg["beta"] <= 0:
         _fail("loss.beta", loss_cfg["beta"], "a number > 0 when loss.target_kl is set (beta adapts in log space)")
+    if loss_cfg["name"] in CSAC_PRESETS and not loss_cfg["kl_prior_grad"] and loss_cfg["kl_estimator"] != "sample":
+        _fail("loss.kl_prior_grad", False, "true unless loss.kl_estimator=sample (the exact KL has no sample to detach)")
     if loss_cfg["name"] in DISCRETE_LOSSES and cfg["population"] > 1:
         _fail("population", cfg["population"], f"1 with loss={loss_cfg['name']} (populations are continuous-action)")
     _check_population(cfg)

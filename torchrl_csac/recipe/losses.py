@@ -25,7 +25,7 @@ __all__ = [
     "compile_update",
 ]
 
-LOSSES = ("csac", "sac", "td3", "discrete_csac", "discrete_sac")
+LOSSES = ("csac", "csac_paper", "sac", "td3", "discrete_csac", "discrete_sac")
 VALUE_ESTIMATORS = {"td0": ValueEstimators.TD0, "td1": ValueEstimators.TD1, "td_lambda": ValueEstimators.TDLambda}
 
 # Config keys of conf/loss/*.yaml that are constructor arguments, per loss.
@@ -46,6 +46,7 @@ _CSAC_KWARGS = _SAC_KWARGS + (
     "prior_tau",
     "prior_period",
     "kl_estimator",
+    "kl_prior_grad",
 )
 _DISCRETE_SAC_KWARGS = tuple(k for k in _SAC_KWARGS if k != "target_entropy") + (
     "target_entropy", "target_entropy_weight")
@@ -75,10 +76,10 @@ def make_loss(
     :func:`population_scale` gives the factor that restores each member's gradient.
     """
     name = loss_cfg["name"]
-    if name == "csac" or (name == "sac" and members > 1):
+    if name in ("csac", "csac_paper") or (name == "sac" and members > 1):
         from torchrl_csac import CSACLoss
 
-        kwargs = _kwargs(loss_cfg, _CSAC_KWARGS if name == "csac" else _SAC_KWARGS, action_spec)
+        kwargs = _kwargs(loss_cfg, _SAC_KWARGS if name == "sac" else _CSAC_KWARGS, action_spec)
         if name == "sac":
             kwargs.update(beta=0.0, compute_kl=False)
         if members > 1:

@@ -45,6 +45,8 @@ class CSACLossConfig(SACLossConfig):
     prior_tau: float = 0.005
     prior_period: int = 1000
     kl_estimator: str = "exact"
+    kl_prior_grad: bool = True
+    compute_kl: bool | None = None
     _target_: str = "torchrl_csac.recipe.trainer_configs._make_csac_loss"
 
 
