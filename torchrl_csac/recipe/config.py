@@ -412,7 +412,8 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         _fail("loss.beta", loss_cfg["beta"], "a number > 0 when loss.target_kl is set (beta adapts in log space)")
     if loss_cfg["name"] in CSAC_PRESETS and not loss_cfg["kl_prior_grad"] \
             and loss_cfg["kl_estimator"] != "sample":
-        _fail("loss.kl_prior_grad", False, "true unless loss.kl_estimator=sample (the exact KL has no sample to detach)")
+        _fail("loss.kl_prior_grad", False,
+              "true unless loss.kl_estimator=sample (the exact KL has no sample to detach)")
     if loss_cfg["name"] in DISCRETE_LOSSES and cfg["population"] > 1:
         _fail("population", cfg["population"], f"1 with loss={loss_cfg['name']} (populations are continuous-action)")
     _check_population(cfg)
