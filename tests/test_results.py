@@ -314,6 +314,25 @@ def test_resumed_run_appends_a_second_event_file(tmp_path):
     np.testing.assert_array_equal(values, [1, 2, 33, 4])
 
 
+def test_a_resumed_runs_purge_marker_drops_what_was_logged_after_its_checkpoint(tmp_path):
+    """Killed after logging 30k, resumed from the 10k checkpoint (the recipe's logger writes with
+    SummaryWriter(purge_step=10_001)), then stopped at 20k: the 30k point of the lost part is not
+    part of the curve, as TensorBoard hides it too."""
+    import time
+
+    from torch.utils.tensorboard import SummaryWriter
+
+    run = make_run(tmp_path / "r", seed=0, returns=[1, 2, 3], steps=[10_000, 20_000, 30_000])
+    (exp,) = (run / "tb").iterdir()
+    time.sleep(1.1)  # event file names carry their creation second
+    writer = SummaryWriter(log_dir=str(exp), purge_step=10_001)
+    writer.add_scalar("eval/return", 22.0, global_step=20_000)
+    writer.close()
+    steps, values = R.load_run(run).curves["eval/return"]
+    np.testing.assert_array_equal(steps, [10_000, 20_000])
+    np.testing.assert_array_equal(values, [1, 22])
+
+
 def test_max_frames_cuts_every_curve_before_the_final_return(tmp_path):
     run = make_run(tmp_path / "r", returns=[1.0, 2.0, 3.0, 4.0, 5.0, 600.0], kl=0.5)
     (cut,) = R.truncate_runs([R.load_run(run)], 45_000)

@@ -102,7 +102,9 @@ def read_scalars(run_dir: str | Path, tags: Sequence[str]) -> dict[str, tuple[np
     """The ``tags`` scalars of one run folder: TensorBoard event files first, else TorchRL CSV files.
 
     Every event file below ``run_dir`` (except inside nested run folders) is read; several files
-    (a resumed run appends a new one) are merged by step.
+    in one folder (a resumed run appends a new one) are read in write order, as TensorBoard reads
+    them: a resumed run's purge marker (``SummaryWriter(purge_step=T)``) drops the steps >= T that
+    the earlier files logged after the checkpoint it resumed from.
     """
     run_dir = Path(run_dir)
     raw: dict[str, tuple[list, list]] = {t: ([], []) for t in tags}
@@ -111,16 +113,9 @@ def read_scalars(run_dir: str | Path, tags: Sequence[str]) -> dict[str, tuple[np
         from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
         for d in event_dirs:
-            for f in sorted(d.glob("events.out.tfevents.*"), key=_written_at):
-                # One accumulator per file, in write order: a resumed run's new file wins on shared steps.
-                acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
-                acc.Reload()
-                have = set(acc.Tags().get("scalars", []))
-                for t in tags:
-                    if t in have:
-                        for ev in acc.Scalars(t):
-                            raw[t][0].append(ev.step)
-                            raw[t][1].append(ev.value)
+            for t, steps, values in _read_event_dir(d, tags, EventAccumulator):
+                raw[t][0].extend(steps)
+                raw[t][1].extend(values)
     else:
         for t in tags:
             for f in sorted(run_dir.rglob(f"scalars/{t}.csv")):
@@ -132,6 +127,31 @@ def read_scalars(run_dir: str | Path, tags: Sequence[str]) -> dict[str, tuple[np
                             raw[t][0].append(float(row[0]))
                             raw[t][1].append(float(row[1]))
     return {t: _dedupe_steps(*raw[t]) for t in tags if raw[t][0]}
+
+
+def _read_event_dir(folder: Path, tags: Sequence[str], accumulator_cls):
+    """``(tag, steps, values)`` of one folder's event files, read one file after the other in
+    write order. A file that starts with a purge marker at step T (TensorBoard's session START)
+    first drops what the earlier files logged at steps >= T; a later file wins on shared steps."""
+    from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+    from tensorboard.compat.proto.event_pb2 import SessionLog
+
+    kept: dict[str, dict[float, float]] = {t: {} for t in tags}
+    for f in sorted(folder.glob("events.out.tfevents.*"), key=_written_at):
+        for event in EventFileLoader(str(f)).Load():
+            if event.HasField("session_log") and event.session_log.status == SessionLog.START:
+                for by_step in kept.values():
+                    for step in [s for s in by_step if s >= event.step]:
+                        del by_step[step]
+        acc = accumulator_cls(str(f), size_guidance={"scalars": 0})
+        acc.Reload()
+        have = set(acc.Tags().get("scalars", []))
+        for t in tags:
+            if t in have:
+                kept[t].update({float(ev.step): ev.value for ev in acc.Scalars(t)})
+    for t, by_step in kept.items():
+        if by_step:
+            yield t, list(by_step), list(by_step.values())
 
 
 def _written_at(path: Path):
