@@ -24,12 +24,13 @@ from torchrl_csac.recipe.results import EVAL_TAG, read_curves_csv, read_scalars 
 
 RUNS = ROOT / "benchmarks" / "sample_efficiency" / "runs"
 MAIN = ROOT / "benchmarks" / "results" / "main" / "curves.csv"
-FRAMES = (50_000, 100_000)
+FRAMES = (20_000, 50_000, 100_000)
 # Published SAC (SimbaV2 repository, results/baseline/sac.csv: MuJoCo v4, 10 seeds, deterministic
 # evaluation), mean ± std over seeds at the evaluation nearest to each frame count.
+# Their evaluations are every 16,666 frames: the 20k column shows the one at 16,666 frames.
 PUBLISHED = {
-    "HalfCheetah-v4": {50_000: (4212, 525), 100_000: (6156, 738)},
-    "Hopper-v4": {50_000: (530, 300), 100_000: (1103, 388)},
+    "HalfCheetah-v4": {20_000: (547, 373), 50_000: (4212, 525), 100_000: (6156, 738)},
+    "Hopper-v4": {20_000: (249, 95), 50_000: (530, 300), 100_000: (1103, 388)},
 }
 TASKS = {"hc": "HalfCheetah-v4", "hopper": "Hopper-v4"}
 # What each variant changes from the old defaults (run names: <task>_<variant>_seed<N> for single
@@ -79,20 +80,23 @@ def curves() -> dict[tuple[str, str], dict[int, tuple[np.ndarray, np.ndarray]]]:
 
 def main() -> None:
     rows = curves()
-    print("| task | variant | seeds | return at 50k | return at 100k |")
-    print("|---|---|---|---:|---:|")
+    print("| task | variant | seeds | return at 20k | return at 50k | return at 100k |")
+    print("|---|---|---|---:|---:|---:|")
     for task in TASKS.values():
-        mean, std = zip(*(PUBLISHED[task][f] for f in FRAMES))
-        print(f"| {task} | published SAC (10 seeds) | 0-9 | {mean[0]} ± {std[0]} | {mean[1]} ± {std[1]} |")
+        published = [f"{m} ± {s}" if (m, s) != (None, None) else "–"
+                     for m, s in (PUBLISHED[task].get(f, (None, None)) for f in FRAMES)]
+        published[0] += " (16.7k)"
+        print(f"| {task} | published SAC (10 seeds) | 0-9 | {' | '.join(published)} |")
         for (t, variant), seeds in sorted(rows.items()):
             if t != task:
                 continue
             cells = []
             for frames in FRAMES:
                 vals = [v for v in (value_at(*seeds[s], frames) for s in sorted(seeds)) if v is not None]
-                cells.append(f"{np.mean(vals):.0f} ± {np.std(vals):.0f} (n={len(vals)})" if vals else "–")
+                spread = f" ± {np.std(vals, ddof=1):.0f}" if len(vals) > 1 else ""
+                cells.append(f"{np.mean(vals):.0f}{spread} (n={len(vals)})" if vals else "–")
             label = LABELS.get(variant, variant)
-            print(f"| {task} | {label} | {','.join(map(str, sorted(seeds)))} | {cells[0]} | {cells[1]} |")
+            print(f"| {task} | {label} | {','.join(map(str, sorted(seeds)))} | {' | '.join(cells)} |")
 
 
 if __name__ == "__main__":
