@@ -94,6 +94,7 @@ def _matmul_flops(loss_name: str, members: int, obs: int = 17, act: int = 6, hid
 def bench(loss_name: str, members: int, compiled: bool, *, updates: int, repeats: int) -> tuple[float, int]:
     """Median seconds per update, and the update's matmul FLOPs."""
     torch.manual_seed(0)
+    torch._dynamo.reset()  # every row's update shares one code object: compile each from scratch
     update, batch = _build(loss_name, members, compiled)
     for _ in range(10 if compiled else 3):  # compile, warm up
         update(batch)
