@@ -87,13 +87,20 @@ def make_update(loss_cls, compiled: bool, loop_critics: bool = False, module_gua
     actor, qvalue = make_networks(compiled)
     prior_net = make_networks(compiled)[0].module[0].module
     loss = loss_cls(actor, qvalue, loss_function="l2", deactivate_vmap=loop_critics)
+    return _timed_update(loss, prior_net if prior_pass else None, compiled, module_guards)
+
+
+def _timed_update(loss, prior_net, compiled: bool, module_guards: bool = False):
+    """``(update, step)`` of ``loss``: ``step`` is the forward and backward (compiled when asked),
+    with the prior's no-grad pass over [s; s'] first when ``prior_net`` is given; ``update`` adds
+    the fused Adam step and the target update."""
     loss.make_value_estimator(gamma=0.99)
     updater = SoftUpdate(loss, eps=0.995)
     optim = torch.optim.Adam(loss.parameters(), lr=3e-4, fused=True)  # as the recipe's optim group
 
     def step(batch):
         prior_out = None
-        if prior_pass:  # where CSAC runs it: before the loss terms; returned, so not compiled away
+        if prior_net is not None:  # where CSAC runs it: before the loss terms; returned, so not compiled away
             with torch.no_grad():
                 prior_out = prior_net(torch.cat([batch["observation"], batch["next", "observation"]]))
         out = loss(batch)
@@ -223,32 +230,9 @@ def make_discrete_update(loss_cls, compiled: bool, loop_critics: bool = False, p
     actor = ProbabilisticActor(TensorDictModule(net(D_ACT), in_keys=["observation"], out_keys=["logits"]),
                                in_keys=["logits"], spec=spec, distribution_class=OneHotCategorical)
     qvalue = ValueOperator(net(D_ACT), in_keys=["observation"], out_keys=["action_value"])
-    prior_net = net(D_ACT)
     loss = loss_cls(actor, qvalue, action_space=spec, num_actions=D_ACT, loss_function="l2",
                     deactivate_vmap=loop_critics)
-    loss.make_value_estimator(gamma=0.99)
-    updater = SoftUpdate(loss, eps=0.995)
-    optim = torch.optim.Adam(loss.parameters(), lr=3e-4, fused=True)
-
-    def step(batch):
-        prior_out = None
-        if prior_pass:
-            with torch.no_grad():
-                prior_out = prior_net(torch.cat([batch["observation"], batch["next", "observation"]]))
-        out = loss(batch)
-        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
-        optim.zero_grad(set_to_none=False)
-        total.backward()
-        return out, prior_out
-
-    fwd_bwd = compile_update(step, {**RECIPE_COMPILE, "enabled": compiled}, loss)
-
-    def update(batch):
-        fwd_bwd(batch)
-        optim.step()
-        updater.step()
-
-    return update
+    return _timed_update(loss, net(D_ACT) if prior_pass else None, compiled)[0]
 
 
 def discrete_rows(args) -> None:
