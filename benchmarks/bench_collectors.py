@@ -46,6 +46,9 @@ def _measure(kind: str, workers: int, frames_per_batch: int, batches: int, repea
 
     from torchrl_csac.recipe.collectors import make_collector, sync_weights
     from torchrl_csac.recipe.config import validate
+    from torchrl_csac.recipe.schema import register
+
+    register()
     from torchrl_csac.recipe.envs import make_env
     from torchrl_csac.recipe.models import make_actor_critic
 

@@ -47,7 +47,9 @@ def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, thr
     from train import train
 
     from torchrl_csac.recipe.config import validate
+    from torchrl_csac.recipe.schema import register
 
+    register()
     task, version = env.rsplit("-", 1)
     overrides = [
         f"loss={loss}", f"env.task={task}", f"env.version={version}",

@@ -48,7 +48,7 @@ from torchrl_csac.recipe.losses import (
     population_scale,
     q_means,
 )
-from torchrl_csac.recipe.models import make_actor_critic
+from torchrl_csac.recipe.models import evaluation_policy, make_actor_critic
 from torchrl_csac.recipe.population import (
     MemberReplayBuffers,
     PopulationLogger,
@@ -60,8 +60,10 @@ from torchrl_csac.recipe.population import (
 )
 from torchrl_csac.recipe.replay import make_replay_buffer
 from torchrl_csac.recipe.runs import start_run
+from torchrl_csac.recipe.schema import register as register_schema
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+register_schema()  # conf/ composes from the schema's defaults
 
 
 class NonFiniteLoss(RecipeError):
@@ -124,13 +126,17 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         compiled=cfg["compile"]["enabled"],
         members=members,
     )
+    eval_policy = evaluation_policy(actor, cfg["eval"]["action"])
     loss_module, target_updater = make_loss(loss_cfg, actor, qvalue, eval_env.action_spec_unbatched,
                                             members=members)
     optimizer = make_optimizer(cfg["optim"], loss_module)
+    updates_per_batch = max(1, round(cfg["collector"]["utd_ratio"] * cfg["collector"]["frames_per_batch"]))
+    buffer_kwargs = {"run_dir": run_state["run_dir"], "device": device, "updates_per_phase": updates_per_batch,
+                     "n_steps": loss_cfg["n_steps"], "gamma": loss_cfg["gamma"]}
     if members > 1:
-        replay_buffer = MemberReplayBuffers(cfg["replay_buffer"], members, run_dir=run_state["run_dir"], device=device)
+        replay_buffer = MemberReplayBuffers(cfg["replay_buffer"], members, **buffer_kwargs)
     else:
-        replay_buffer = make_replay_buffer(cfg["replay_buffer"], run_dir=run_state["run_dir"], device=device)
+        replay_buffer = make_replay_buffer(cfg["replay_buffer"], **buffer_kwargs)
 
     checkpointer = make_checkpointer(
         cfg["checkpoint"],
@@ -219,9 +225,10 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         episodes, max_steps = cfg["eval"]["episodes"], cfg["env"]["max_episode_steps"]
         with timer("eval"):
             if members > 1:
-                results = evaluate_population(eval_env, actor, members=members, episodes=episodes, max_steps=max_steps)
+                results = evaluate_population(eval_env, eval_policy, members=members, episodes=episodes,
+                                              max_steps=max_steps)
             else:
-                results = [evaluate(eval_env, actor, episodes=episodes, max_steps=max_steps)]
+                results = [evaluate(eval_env, eval_policy, episodes=episodes, max_steps=max_steps)]
         mean_return = sum(r["return"] for r in results) / len(results)
         run_state["eval_frame"], run_state["last_eval_return"] = frames, mean_return
         pbar.set_postfix(eval_return=f"{mean_return:.1f}", refresh=False)

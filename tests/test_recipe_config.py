@@ -132,6 +132,13 @@ BAD = [
     ("env.version=v99", "HalfCheetah-v99", "HalfCheetah-v4"),
     ("env=pendulum env.version=v0", "env.task/env.version='Pendulum-v0' is not a gymnasium environment", "Pendulum-v1"),
     ("eval.episodes=-1", "eval.episodes", ">= 0"),
+    ("eval.action=median", "eval.action='median'", "'mean', 'mode'"),
+    ("loss.n_steps=0", "loss.n_steps=0", ">= 1"),
+    ("loss.n_steps=3 loss.value_estimator=td_lambda", "loss.n_steps=3", "1 with loss.value_estimator=td_lambda"),
+    ("loss.n_steps=3 collector=multi_sync", "loss.n_steps=3", "1 unless collector=single"),
+    ("replay_buffer=ere replay_buffer.recent_eta=0", "replay_buffer.recent_eta=0", "(0.0, 1.0]"),
+    ("replay_buffer=ere replay_buffer.prioritized=true", "replay_buffer.emphasize_recent=True", "false with"),
+    ("loss=td3 eval.action=mode", "eval.action='mode'", "mean with loss=td3"),
     ("optim.lr_actor=0", "optim.lr_actor=0", "(0.0, inf)"),
     ("checkpoint.keep_last=0", "checkpoint.keep_last=0", ">= 1"),
     ("collector=multi_sync collector.frames_per_batch=999", "collector.frames_per_batch=999", "multiple of"),
@@ -246,3 +253,78 @@ def test_a_loss_that_does_not_fit_the_action_space_fails_in_one_line(overrides, 
     with pytest.raises(ConfigError) as err:
         validate(compose(*overrides))
     assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+def test_docs_key_tables_are_the_schemas():
+    """docs/recipe.md shows every key table as ``python -m torchrl_csac.recipe.schema`` prints it."""
+    from torchrl_csac.recipe.schema import doc_tables, update_doc
+
+    page = (ROOT / "docs" / "recipe.md").read_text()
+    for name in doc_tables():
+        assert f"<!-- schema:{name} -->" in page, name
+    assert update_doc(page) == page, "stale: python -m torchrl_csac.recipe.schema --write docs/recipe.md"
+
+
+def _schemas():
+    from torchrl_csac.recipe import schema
+
+    return [schema.RecipeConfig, schema.CollectorConfig, schema.RayCollectorConfig,
+            *schema.LOSS_SCHEMAS.values(), *schema.ENV_SCHEMAS.values(), *schema.GROUP_SCHEMAS.values()]
+
+
+@pytest.mark.parametrize("cls", _schemas(), ids=lambda c: c.__name__)
+def test_every_schema_key_has_a_check_that_allows_its_default(cls):
+    """Each key states what it does and what is allowed, and its own default passes its check
+    (``name`` and ``builder`` select the schema and are checked before it; ``env.task`` has no
+    default, each env option sets it)."""
+    import dataclasses
+
+    from torchrl_csac.recipe.schema import checks, defaults
+
+    def walk(check_tree, values, prefix=""):
+        for key, check in check_tree.items():
+            if isinstance(check, dict):
+                walk(check, values[key], f"{prefix}{key}.")
+            elif check is None:
+                assert key in ("name", "builder"), f"{prefix}{key} has no check"
+            elif values[key] != "":  # "": each option sets it (env.task)
+                assert check(values[key]) is None, f"{prefix}{key}={values[key]!r}: {check(values[key])}"
+
+    walk(checks(cls), defaults(cls))
+    for f in dataclasses.fields(cls):
+        assert f.metadata["what"], f"{cls.__name__}.{f.name} has no description"
+
+
+def test_each_option_file_sets_only_keys_its_schema_has():
+    """A conf/<group>/<option>.yaml starts from a schema and changes some of its values: a key the
+    schema lacks (a typo in the file) is caught here rather than at a user's start-up."""
+    import dataclasses
+
+    from omegaconf import OmegaConf
+
+    from torchrl_csac.recipe import schema
+
+    for path in sorted(CONF.glob("*/*.yaml")):
+        cfg = OmegaConf.to_container(OmegaConf.load(path))
+        defaults_list = cfg.pop("defaults")
+        base = next(d for d in defaults_list if d.startswith("/schema/") or d == "pandareach")
+        if base == "pandareach":
+            cls = schema.PandaReachConfig
+        else:
+            node = base.removeprefix("/schema/").removesuffix("@_here_")
+            cls = schema._nodes()[node]
+        known = {f.name for f in dataclasses.fields(cls)}
+        assert set(cfg) <= known, f"{path.relative_to(CONF)}: {sorted(set(cfg) - known)} not in {cls.__name__}"
+
+
+def test_prior_defaults_are_csaclosss_own():
+    """The recipe keeps CSACLoss's constructor defaults for the prior's keys."""
+    import inspect
+
+    from torchrl_csac import CSACLoss
+    from torchrl_csac.recipe.schema import CSACLossConfig, defaults
+
+    signature = inspect.signature(CSACLoss.__init__).parameters
+    recipe = defaults(CSACLossConfig)
+    for key in ("beta", "target_kl", "prior_update", "prior_tau", "prior_period", "kl_estimator", "kl_prior_grad"):
+        assert recipe[key] == signature[key].default, key

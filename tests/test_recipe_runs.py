@@ -38,10 +38,11 @@ def _assert_trained(run, frames: int = 400):
 # ---------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("loss", ["csac", "sac", "td3"])
+@pytest.mark.parametrize("loss", ["csac", "sac", "td3", "csac eval.action=mode", "sac replay_buffer=ere",
+                                  "csac loss.n_steps=3", "td3 loss.n_steps=3"])
 def test_tiny_run_of_each_loss_trains_evaluates_and_checkpoints(tmp_path, loss):
     run = tmp_path / "run"
-    summary = train_in_process(run, *TINY, f"loss={loss}")
+    summary = train_in_process(run, *TINY, *f"loss={loss}".split())
     assert (summary["frames"], summary["updates"], summary["stopped_by"]) == (400, 300, "done")
     _assert_trained(run)
 

@@ -164,3 +164,32 @@ def test_resumed_config_gains_keys_added_after_the_checkpoint_but_not_another_op
     # Without the completion the old config fails validation on the missing key.
     with pytest.raises(ValueError, match="compile.module_guards is missing"):
         validate(OmegaConf.create(saved))
+
+
+def test_mode_evaluation_policy_acts_with_the_actors_squashed_mode_and_current_weights():
+    from tensordict import TensorDict
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from torchrl_csac.modules import TanhNormalMode
+    from torchrl_csac.recipe.envs import make_env
+    from torchrl_csac.recipe.models import evaluation_policy, make_actor_critic
+
+    cfg = validate(compose("env=pendulum", "loss=sac", "eval.action=mode"))
+    env = make_env(cfg["env"])
+    actor, _, _ = make_actor_critic(cfg["network"], env)
+    policy = evaluation_policy(actor, "mode")
+    assert evaluation_policy(actor, "mean") is actor
+    td = TensorDict({"observation": torch.randn(16, 3)}, [16])
+    with torch.no_grad():
+        before = policy(td.clone())["action"]
+        for p in actor.parameters():  # a later update of the actor reaches the evaluation policy
+            p.copy_(0.05 * torch.randn_like(p))
+        out = policy(td.clone())
+        params = actor.module[0](td.clone())
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            mean_action = actor(td.clone())["action"]
+    low, high = env.action_spec_unbatched.space.low, env.action_spec_unbatched.space.high
+    torch.testing.assert_close(out["action"], TanhNormalMode(low, high)(params["loc"], params["scale"]))
+    assert not torch.allclose(out["action"], before)
+    assert not torch.allclose(out["action"], mean_action)  # a wide policy's mode is not tanh of its mean
+    env.close()

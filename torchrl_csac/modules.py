@@ -5,6 +5,8 @@
   squashed into bounds, a drop-in alternative to ``tensordict.nn.NormalParamExtractor``.
 * :class:`EnsembleLinear` and :class:`EnsembleMLP`: K independent networks in one module, run
   with batched matmuls on inputs whose leading dim is the member (population training).
+* :func:`tanh_normal_mode` and :class:`TanhNormalMode`: the mode of a tanh-squashed Gaussian, the
+  mode-corrected deterministic action of a ``TanhNormal`` policy.
 """
 from __future__ import annotations
 
@@ -15,7 +17,9 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
-__all__ = ["EnsembleLinear", "EnsembleMLP", "OpaqueReLU", "TanhLogStdNormalParams"]
+__all__ = [
+    "EnsembleLinear", "EnsembleMLP", "OpaqueReLU", "TanhLogStdNormalParams", "TanhNormalMode", "tanh_normal_mode",
+]
 
 
 # ReLU and its gradient as custom operators, so that torch.compile treats both as opaque calls.
@@ -209,3 +213,68 @@ class EnsembleMLP(nn.Sequential):
     def forward(self, *inputs: Tensor) -> Tensor:
         x = inputs[0] if len(inputs) == 1 else torch.cat(inputs, -1)
         return super().forward(x)
+
+
+def tanh_normal_mode(loc: Tensor, scale: Tensor, *, grid: int = 65, newton_steps: int = 6) -> Tensor:
+    r"""The mode of :math:`\tanh(u)`, :math:`u \sim \mathcal{N}(\mathrm{loc}, \mathrm{scale}^2)`, per dim.
+
+    :math:`\tanh` of the mean is not the mode of the squashed density (Chen et al., 2024, "Mode
+    correction for tanh-Gaussian policies"): the density of :math:`a = \tanh u` is
+    :math:`\mathcal{N}(u) / (1 - a^2)`, whose log, :math:`g(u) = -(u - \mu)^2 / 2\sigma^2 + 2 \log\cosh u`,
+    peaks where :math:`u = \mu + 2\sigma^2 \tanh u`, so every stationary point lies in
+    :math:`[\mu - 2\sigma^2, \mu + 2\sigma^2]`. This evaluates :math:`g` on ``grid`` points of that
+    interval and refines the best one with ``newton_steps`` Newton steps (each kept within one grid
+    spacing), all vectorised. A wide policy can have two modes, one on each side: the higher
+    density wins (either on an exact tie).
+
+    The dims of a diagonal Gaussian are independent, so the joint mode is the per-dim mode. For
+    TorchRL's ``TanhNormal(low, high)`` (``tanh_loc=False``) the action's mode is
+    ``low + (high - low) * (mode + 1) / 2``, as :class:`TanhNormalMode` computes.
+
+    Returns:
+        The mode in ``(-1, 1)``, shaped as ``loc``.
+    """
+    loc, scale = torch.broadcast_tensors(loc, scale)
+    var2 = 2 * scale.square()
+    steps = torch.linspace(-1.0, 1.0, grid, dtype=loc.dtype, device=loc.device)
+    u = loc.unsqueeze(-1) + var2.unsqueeze(-1) * steps  # [..., grid]
+    best = _squashed_log_density(u, loc.unsqueeze(-1), scale.unsqueeze(-1)).argmax(-1, keepdim=True)
+    u = u.gather(-1, best).squeeze(-1)
+    spacing = var2 * (2.0 / (grid - 1))
+    for _ in range(newton_steps):
+        t = torch.tanh(u)
+        grad = (loc - u) / scale.square() + 2 * t
+        curvature = -1 / scale.square() + 2 * (1 - t.square())
+        # A Newton step where g is concave, else a gradient step of one spacing towards the rise.
+        step = torch.where(curvature < 0, -grad / curvature.clamp_max(-1e-12), grad.sign() * spacing)
+        u = u + step.clamp(-spacing, spacing)
+    return torch.tanh(u)
+
+
+def _squashed_log_density(u: Tensor, loc: Tensor, scale: Tensor) -> Tensor:
+    """``log N(u; loc, scale) - log(1 - tanh(u)^2)``, without the constant, stable for large ``|u|``."""
+    log_cosh = u.abs() + torch.log1p(torch.exp(-2 * u.abs())) - math.log(2.0)
+    return -(u - loc).square() / (2 * scale.square()) + 2 * log_cosh
+
+
+class TanhNormalMode(nn.Module):
+    """``(loc, scale) -> action``: the mode of TorchRL's ``TanhNormal(loc, scale, low, high)``
+    (with ``tanh_loc=False``), by :func:`tanh_normal_mode`. A deterministic evaluation policy that
+    acts with the most likely action instead of the tanh of the mean.
+
+    Args:
+        low, high (Tensor or float): the action bounds of the ``TanhNormal``.
+        grid (int, optional): points of the search grid. Defaults to ``65``.
+        newton_steps (int, optional): refinement steps. Defaults to ``6``.
+    """
+
+    def __init__(self, low: Tensor | float = -1.0, high: Tensor | float = 1.0, *, grid: int = 65,
+                 newton_steps: int = 6) -> None:
+        super().__init__()
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.get_default_dtype()))
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.get_default_dtype()))
+        self.grid, self.newton_steps = grid, newton_steps
+
+    def forward(self, loc: Tensor, scale: Tensor) -> Tensor:
+        mode = tanh_normal_mode(loc, scale, grid=self.grid, newton_steps=self.newton_steps)
+        return self.low + (self.high - self.low) * (mode + 1) / 2

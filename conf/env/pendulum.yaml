@@ -1,9 +1,7 @@
 # Pendulum-v1: seconds-long runs and tests.
+defaults:
+  - /schema/env/gym@_here_
+  - _self_
 task: Pendulum
 version: v1
 max_episode_steps: 200
-kwargs: {}
-shift:                        # friction shift (MuJoCo tasks only), e.g. env.shift.at_frames=300000
-  at_frames: null             # null: never; else the frame count at which friction starts to change
-  friction_scale: 2.5         # geom friction x this (the paper shifts friction up to 2.5x)
-  ramp_frames: 0              # 0: a step change; N: a linear ramp over N frames

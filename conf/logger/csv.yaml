@@ -1,5 +1,6 @@
 # TorchRL CSVLogger, one file per scalar in <run folder>/csv/<exp_name>/scalars.
+defaults:
+  - /schema/logger/default@_here_
+  - _self_
 backend: csv
 subdir: csv
-exp_name: ${loss.name}_${env.task}-${env.version}_seed${seed}
-every_frames: 1000

@@ -1,16 +1,4 @@
 # TorchRL's DiscreteSACLoss: the baseline for discrete actions (env=cartpole).
-name: discrete_sac
-gamma: 0.99
-value_estimator: td0          # td0 | td1 | td_lambda
-lmbda: 0.95                   # td_lambda only
-num_qvalue_nets: 2
-loss_function: l2             # l1 | l2 | smooth_l1
-target_update_eps: 0.995      # SoftUpdate: target <- eps * target + (1 - eps) * online
-alpha_init: 1.0               # DiscreteSACLoss's default
-min_alpha: null
-max_alpha: null
-fixed_alpha: false
-target_entropy_weight: 0.98   # auto target entropy: this fraction of the uniform policy's, log(num_actions)
-target_entropy: auto          # auto or a number
-deactivate_vmap: null         # null: loop over the critics in eager, vmap when compiled
-extra_kwargs: {}              # any other DiscreteSACLoss keyword argument
+defaults:
+  - /schema/loss/discrete_sac@_here_
+  - _self_

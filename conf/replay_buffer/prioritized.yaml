@@ -1,5 +1,5 @@
 # Prioritized sampling (TD errors as priorities); needs TorchRL's C++ extension.
 defaults:
-  - tensor
+  - /schema/replay_buffer/default@_here_
   - _self_
 prioritized: true

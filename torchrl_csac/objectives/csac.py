@@ -22,12 +22,13 @@ from torchrl_csac.objectives._checks import (
     _check_policy,
 )
 from torchrl_csac.objectives._fast_paths import actor_pass, critic_pass
+from torchrl_csac.objectives._members import MemberReductions
 from torchrl_csac.objectives.kl import rsample_with_kl
 
 __all__ = ["CSACLoss"]
 
 
-class CSACLoss(SACLoss):
+class CSACLoss(MemberReductions, SACLoss):
     r"""Conservative Soft Actor-Critic (CSAC) loss.
 
     Presented in "Effective Reinforcement Learning Control using Conservative Soft Actor-Critic",
@@ -153,8 +154,6 @@ class CSACLoss(SACLoss):
         >>> sum(v for k, v in out.items() if k.startswith("loss_")).backward()
     """
 
-    num_members: int | None = None  # a single run unless __init__ is given num_members
-
     @dataclass
     class _AcceptedKeys(SACLoss._AcceptedKeys):
         """The tensordict keys CSAC reads and writes: the same as :class:`~torchrl.objectives.SACLoss`'s.
@@ -236,33 +235,6 @@ class CSACLoss(SACLoss):
     @out_keys.setter
     def out_keys(self, values):
         self._out_keys = values
-
-    # ---------------------------------------------------------------- populations
-    def _per_member(self, coef: Tensor, like: Tensor) -> Tensor:
-        """A coefficient (α, β, log α, log β) shaped to multiply ``like``: a scalar for a single
-        run, ``[K, 1, ...]`` against a ``[K, *batch]`` tensor for a population."""
-        return coef if self.num_members is None else coef.reshape(-1, *(1,) * (like.ndim - 1))
-
-    def _reduce_loss(self, loss: Tensor, tensordict: TensorDictBase | None = None, *, mask=None,
-                     reduction: str | None = None, weights: Tensor | None = None) -> Tensor:
-        if self.num_members is None or (reduction or self.reduction) != "mean" or mask is not None:
-            return super()._reduce_loss(loss, tensordict, mask=mask, reduction=reduction, weights=weights)
-        # A population's mean loss is each member's mean, summed: member k's gradient is the one
-        # its own run would get (a mean over all members would scale it by 1/K).
-        per_member = loss.reshape(loss.shape[0], -1)
-        if weights is None:
-            return per_member.mean(1).sum()
-        weights = weights.expand_as(loss).reshape(per_member.shape)
-        return ((per_member * weights).sum(1) / weights.sum(1)).sum()
-
-    def _member_mean(self, value: Tensor) -> Tensor:
-        """A metric's mean over the batch: a scalar, or one value per member."""
-        return value.mean() if self.num_members is None else value.reshape(value.shape[0], -1).mean(1)
-
-    def _alpha_loss(self, log_prob: Tensor) -> Tensor:
-        if self.num_members is None:
-            return super()._alpha_loss(log_prob)
-        return -self._per_member(self.log_alpha, log_prob) * (log_prob + self.target_entropy)
 
     # ---------------------------------------------------------------- the prior policy π₀
     def _init_prior(self, beta, target_kl, prior_update, prior_tau, prior_period) -> None:

@@ -17,6 +17,7 @@ from torchrl_csac.objectives._checks import (
     _check_loss_function,
 )
 from torchrl_csac.objectives._fast_paths import TensorDictActorPass, critic_pass
+from torchrl_csac.objectives._members import MemberReductions
 from torchrl_csac.objectives.csac import CSACLoss, _fill
 from torchrl_csac.objectives.kl import categorical_kl
 
@@ -100,8 +101,8 @@ class DiscreteCSACLoss(DiscreteSACLoss):
 
     # CSACLoss's prior, its schedules, β and the output, shared as they are.
     num_members = None  # no populations for the discrete loss
-    _per_member = CSACLoss._per_member
-    _member_mean = CSACLoss._member_mean
+    _per_member = MemberReductions._per_member
+    _member_mean = MemberReductions._member_mean
     _init_prior = CSACLoss._init_prior
     update_prior = CSACLoss.update_prior
     _advance_prior = CSACLoss._advance_prior

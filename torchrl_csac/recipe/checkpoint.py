@@ -475,6 +475,9 @@ def _compose(overrides: list[str], conf_dir):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
+    from torchrl_csac.recipe.schema import register
+
+    register()
     if GlobalHydra.instance().is_initialized():
         return compose("config", overrides=overrides)
     with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
@@ -536,12 +539,13 @@ def complete_resumed_config(resumed, composed, conf_dir: str | Path):
     invocation's config): the keys the recipe gained after the checkpoint was written.
 
     Sections of the config groups with several options (``loss``, ``env``, ``collector``, ...)
-    keep only their saved keys: which keys such a section has depends on its option, which a
-    saved config does not name (a SAC run resumed without ``loss=sac`` must not gain CSAC's
-    keys). A key missing there is still reported by ``validate`` and can be given as
-    ``key=value``.
+    are completed from their own schema instead (the one the saved ``loss.name``, ``env.builder``
+    or ``collector.type`` selects), with its defaults: a SAC run resumed without ``loss=sac`` must
+    not gain CSAC's keys.
     """
     from omegaconf import OmegaConf
+
+    from torchrl_csac.recipe.schema import defaults, section_schema
 
     optioned = {d.name for d in Path(conf_dir).iterdir() if d.is_dir() and len(list(d.glob("*.yaml"))) > 1}
     config = OmegaConf.to_container(resumed, resolve=False)
@@ -557,6 +561,11 @@ def complete_resumed_config(resumed, composed, conf_dir: str | Path):
                 fill(into[key], value, top=False)
 
     fill(config, current, top=True)
+    for group in optioned:
+        saved = config.get(group)
+        cls = section_schema(group, saved) if isinstance(saved, dict) else None
+        if cls is not None:
+            fill(saved, defaults(cls), top=False)
     return OmegaConf.create(config)
 
 

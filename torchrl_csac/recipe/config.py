@@ -1,16 +1,27 @@
 """Config validation for ``recipes/train.py``.
 
 :func:`validate` checks every value of the recipe config before any env or network is built and
-raises :class:`ConfigError` with one line naming the key and what is allowed.
+raises :class:`ConfigError` with one line naming the key and what is allowed. The keys, their
+defaults and allowed values are :mod:`torchrl_csac.recipe.schema`'s; this module adds the checks
+that involve several keys, the env registry and the installed packages.
 
 The ``csac`` entry of TorchRL's own ConfigStore lives in :mod:`torchrl_csac.recipe.trainer_configs`
 (kept apart: the recipe's ``conf/loss/*.yaml`` must not be matched against TorchRL's schemas).
 """
 from __future__ import annotations
 
-import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
+
+from torchrl_csac.recipe.schema import (
+    ENV_SCHEMAS,
+    GROUP_SCHEMAS,
+    LOSS_SCHEMAS,
+    RecipeConfig,
+    checks,
+    one_of,
+    section_schema,
+)
 
 __all__ = ["ConfigError", "validate"]
 
@@ -19,248 +30,12 @@ class ConfigError(ValueError):
     """A config value is not allowed; the message is one line naming the key."""
 
 
-# ---------------------------------------------------------------------------------------------
-# Checks: each returns None when the value is fine, or the "allowed" text.
-
-
-def _is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _is_num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def one_of(*choices) -> Callable[[Any], str | None]:
-    return lambda v: None if v in choices else "one of " + ", ".join(repr(c) for c in choices)
-
-
-def integer(lo: int | None = None, hi: int | None = None) -> Callable[[Any], str | None]:
-    def check(v):
-        ok = _is_int(v) and (lo is None or v >= lo) and (hi is None or v <= hi)
-        if ok:
-            return None
-        if hi is None:
-            return f"an integer >= {lo}"
-        return f"an integer in [{lo}, {hi}]"
-
-    return check
-
-
-def number(lo: float, hi: float | None = None, *, lo_open=False, hi_open=False) -> Callable[[Any], str | None]:
-    def check(v):
-        if _is_num(v):
-            above = v > lo if lo_open else v >= lo
-            below = True if hi is None else (v < hi if hi_open else v <= hi)
-            if above and below and v == v:
-                return None
-        left = "(" if lo_open else "["
-        right = "inf)" if hi is None else (f"{hi})" if hi_open else f"{hi}]")
-        return f"a number in {left}{lo}, {right}"
-
-    return check
-
-
-def boolean(v) -> str | None:
-    return None if isinstance(v, bool) else "true or false"
-
-
-def optional(check: Callable[[Any], str | None]) -> Callable[[Any], str | None]:
-    def wrapped(v):
-        if v is None:
-            return None
-        msg = check(v)
-        return None if msg is None else f"null or {msg}"
-
-    return wrapped
-
-
-def string(v) -> str | None:
-    return None if isinstance(v, str) and v else "a non-empty string"
-
-
-def _hidden_sizes(v) -> str | None:
-    ok = isinstance(v, Sequence) and not isinstance(v, str) and len(v) > 0 and all(_is_int(x) and x > 0 for x in v)
-    return None if ok else "a non-empty list of positive integers, e.g. [256,256]"
-
-
-def _log_std_bounds(v) -> str | None:
-    ok = (isinstance(v, Sequence) and not isinstance(v, str) and len(v) == 2 and all(_is_num(x) for x in v)
-          and v[0] < v[1])
-    return None if ok else "a pair [low, high] of numbers with low < high"
-
-
-def _target_entropy(v) -> str | None:
-    return None if v == "auto" or _is_num(v) else "'auto' or a number"
-
-
-def _device(v) -> str | None:
-    ok = isinstance(v, str) and re.fullmatch(r"auto|cpu|cuda(:\d+)?|mps", v)
-    return None if ok else "'auto', 'cpu', 'cuda', 'cuda:N' or 'mps'"
-
-
-def _version(v) -> str | None:
-    return None if isinstance(v, str) and re.fullmatch(r"v\d+", v) else "a gymnasium version such as 'v4' or 'v5'"
-
-
-# ---------------------------------------------------------------------------------------------
-# The schema: group -> key -> check. Keys of a group not listed here are rejected too.
-
-_COMMON_LOSS = {
-    "name": None,  # checked first, selects the schema
-    "gamma": number(0.0, 1.0, lo_open=True),
-    "value_estimator": one_of("td0", "td1", "td_lambda"),
-    "lmbda": number(0.0, 1.0),
-    "num_qvalue_nets": integer(1),
-    "loss_function": one_of("l1", "l2", "smooth_l1"),
-    "target_update_eps": number(0.0, 1.0, hi_open=True),
-    "deactivate_vmap": optional(boolean),  # null: resolved by validate() from compile.enabled
-    "extra_kwargs": lambda v: None if isinstance(v, Mapping) else "a mapping of extra constructor arguments",
-}
-_SAC_LOSS = {
-    **_COMMON_LOSS,
-    "alpha_init": number(0.0, lo_open=True),
-    "min_alpha": optional(number(0.0)),
-    "max_alpha": optional(number(0.0, lo_open=True)),
-    "fixed_alpha": boolean,
-    "target_entropy": _target_entropy,
-    "target_entropy_per_action_dim": lambda v: None if _is_num(v) else "a number (the auto target per action dim)",
-}
-_COMMON_ENV = {
-    "task": string,
-    "version": _version,
-    "max_episode_steps": integer(1),
-    "kwargs": lambda v: None if isinstance(v, Mapping) else "a mapping of gymnasium.make keyword arguments",
-}
-ENV_SCHEMAS = {
-    "gym": {
-        **_COMMON_ENV,
-        # Friction shift (MuJoCo only): scale geom friction by friction_scale from at_frames on,
-        # reached linearly over ramp_frames.
-        "shift": {
-            "at_frames": optional(integer(0)),
-            "friction_scale": number(0.0, lo_open=True),
-            "ramp_frames": integer(0),
-        },
-    },
-    "pandareach": {**_COMMON_ENV, "builder": None, "dense": boolean},
-    "quadx_waypoints": {**_COMMON_ENV, "builder": None, "num_targets": integer(1), "context_length": integer(1)},
-}
-# The Python package each robot builder needs (the `robots` extra).
-_ROBOT_PACKAGES = {"pandareach": ("panda_gym", "panda-gym"), "quadx_waypoints": ("PyFlyt", "PyFlyt")}
-
-_PRIOR_KEYS = {
-    "beta": number(0.0),
-    "target_kl": optional(number(0.0, lo_open=True)),
-    "prior_update": one_of("soft", "hard", "step", "manual"),
-    "prior_tau": number(0.0, 1.0, lo_open=True),
-    "prior_period": integer(1),
-}
-_DISCRETE_SAC_LOSS = {
-    **{k: v for k, v in _SAC_LOSS.items() if k != "target_entropy_per_action_dim"},
-    "target_entropy_weight": number(0.0, lo_open=True),
-}
 #: CSACLoss presets: conf/loss/<name>.yaml, built as loss=csac is.
 CSAC_PRESETS = ("csac", "csac_paper")
 #: Losses for discrete action spaces (a categorical actor, one Q value per action).
 DISCRETE_LOSSES = ("discrete_sac", "discrete_csac")
-
-LOSS_SCHEMAS: dict[str, Any] = {
-    "sac": _SAC_LOSS,
-    "csac": {**_SAC_LOSS, **_PRIOR_KEYS, "kl_estimator": one_of("exact", "sample"), "kl_prior_grad": boolean},
-    "discrete_sac": _DISCRETE_SAC_LOSS,
-    "discrete_csac": {**_DISCRETE_SAC_LOSS, **_PRIOR_KEYS},
-    "td3": {
-        **_COMMON_LOSS,
-        "policy_noise": number(0.0),
-        "noise_clip": number(0.0),
-        "exploration_noise": number(0.0),
-        "policy_delay": integer(1),
-    },
-}
-
-LOSS_SCHEMAS["csac_paper"] = LOSS_SCHEMAS["csac"]
-
-COLLECTOR_SCHEMA: dict[str, Any] = {
-    "type": one_of("single", "multi_sync", "multi_async", "ray"),
-    "frames_per_batch": integer(1),
-    "num_workers": integer(1),
-    "envs_per_worker": integer(1),
-    "init_random_frames": integer(0),
-    "utd_ratio": number(0.0, lo_open=True),
-}
-
-RAY_SCHEMA: dict[str, Any] = {
-    "address": optional(string),
-    "sync": boolean,
-    "cpus_per_worker": number(0.0, lo_open=True),
-    "gpus_per_worker": number(0.0),
-    "object_store_mb": integer(75),  # Ray's smallest object store
-    "timeout_s": number(0.0, lo_open=True),
-}
-
-SCHEMA: dict[str, Any] = {
-    "seed": integer(0),
-    "population": integer(1),
-    "device": _device,
-    "total_frames": integer(1),
-    "resume": optional(string),
-    "compile": {
-        "enabled": lambda v: None if v == "auto" or isinstance(v, bool) else "'auto', true or false",
-        "mode": optional(one_of("default", "reduce-overhead", "max-autotune", "max-autotune-no-cudagraphs")),
-        "cudagraphs": boolean,
-        "module_guards": boolean,
-    },
-    "env": None,  # one of ENV_SCHEMAS, chosen by env.builder
-    "collector": None,  # COLLECTOR_SCHEMA, plus RAY_SCHEMA with collector=ray
-    "replay_buffer": {
-        "storage": one_of("lazy_tensor", "lazy_memmap"),
-        "size": integer(1),
-        "batch_size": integer(1),
-        "prefetch": integer(0),
-        "prioritized": boolean,
-        "alpha": number(0.0),
-        "beta": number(0.0),
-    },
-    "optim": {
-        "lr_actor": number(0.0, lo_open=True),
-        "lr_critic": number(0.0, lo_open=True),
-        "lr_alpha": number(0.0, lo_open=True),
-        "lr_beta": number(0.0, lo_open=True),
-        "eps": number(0.0, lo_open=True),
-        "weight_decay": number(0.0),
-        "clip_grad_norm": optional(number(0.0, lo_open=True)),
-        "fused": boolean,
-    },
-    "network": {
-        "hidden_sizes": _hidden_sizes,
-        "activation": one_of("relu", "tanh", "elu", "leaky_relu"),
-        "scale_mapping": one_of("biased_softplus", "tanh_log_std"),
-        "default_policy_scale": number(0.0, lo_open=True),
-        "scale_lb": number(0.0, lo_open=True),
-        "log_std_bounds": _log_std_bounds,
-    },
-    "logger": {
-        "backend": one_of("tensorboard", "csv", "none"),
-        "subdir": string,
-        "exp_name": string,
-        "every_frames": integer(1),
-    },
-    "eval": {
-        "every_frames": integer(0),
-        "episodes": integer(0),
-    },
-    "checkpoint": {
-        "every_frames": integer(0),
-        "keep_last": integer(1),
-        "include_replay_buffer": boolean,
-    },
-    "progress_bar": boolean,
-    "threads": integer(0),
-    "debug": {
-        "nan_at_frame": optional(integer(0)),
-    },
-}
+# The Python package each robot builder needs (the `robots` extra).
+_ROBOT_PACKAGES = {"pandareach": ("panda_gym", "panda-gym"), "quadx_waypoints": ("PyFlyt", "PyFlyt")}
 
 
 def _check_population(cfg: dict[str, Any]) -> None:
@@ -361,16 +136,18 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
     builder = env.get("builder", "gym") if isinstance(env, Mapping) else "gym"
     if builder not in ENV_SCHEMAS:
         _fail("env.builder", builder, one_of(*ENV_SCHEMAS)(None))
+    schema = {**checks(RecipeConfig), **{group: checks(cls) for group, cls in GROUP_SCHEMAS.items()},
+              "loss": checks(LOSS_SCHEMAS[name]), "env": checks(ENV_SCHEMAS[builder])}
     collector = cfg.get("collector")
-    kind = collector.get("type") if isinstance(collector, Mapping) else None
-    collector_schema = dict(COLLECTOR_SCHEMA, ray=RAY_SCHEMA) if kind == "ray" else COLLECTOR_SCHEMA
-    schema = dict(SCHEMA, loss=LOSS_SCHEMAS[name], env=ENV_SCHEMAS[builder], collector=collector_schema)
+    schema["collector"] = checks(section_schema("collector", collector if isinstance(collector, Mapping) else {}))
     _check_group("", cfg, schema)
 
     # Cross-field checks.
     rb, col, loss_cfg = cfg["replay_buffer"], cfg["collector"], cfg["loss"]
     if rb["batch_size"] > rb["size"]:
         _fail("replay_buffer.batch_size", rb["batch_size"], f"at most replay_buffer.size={rb['size']}")
+    if rb["prioritized"] and rb["emphasize_recent"]:
+        _fail("replay_buffer.emphasize_recent", True, "false with replay_buffer.prioritized=true (one sampler)")
     if rb["prioritized"]:
         from torchrl_csac.recipe.replay import prioritized_available
 
@@ -404,6 +181,13 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         if shift is not None and col["ray"]["address"] is not None:
             _fail("collector.ray.address", col["ray"]["address"],
                   "null with env.shift (the workers share the shift's frame counter through a local file)")
+    if loss_cfg["n_steps"] > 1:
+        if loss_cfg["value_estimator"] != "td0":
+            _fail("loss.n_steps", loss_cfg["n_steps"], f"1 with loss.value_estimator={loss_cfg['value_estimator']} "
+                  "(n-step transitions bootstrap with td0)")
+        if col["type"] != "single" or col["envs_per_worker"] != 1:
+            _fail("loss.n_steps", loss_cfg["n_steps"], "1 unless collector=single with envs_per_worker=1 (the "
+                  "n-step windows follow one trajectory stream per replay buffer)")
     if loss_cfg.get("min_alpha") is not None and loss_cfg.get("max_alpha") is not None:
         if loss_cfg["min_alpha"] > loss_cfg["max_alpha"]:
             _fail("loss.min_alpha", loss_cfg["min_alpha"], f"at most loss.max_alpha={loss_cfg['max_alpha']}")
@@ -435,6 +219,8 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
 
         if not torch.cuda.is_available():
             _fail("device", cfg["device"], "'cpu' or 'auto' (CUDA is not available on this machine)")
+    if cfg["eval"]["action"] == "mode" and (loss_cfg["name"] == "td3" or loss_cfg["name"] in DISCRETE_LOSSES):
+        _fail("eval.action", "mode", f"mean with loss={loss_cfg['name']} (the mode is a TanhNormal policy's)")
     if cfg["eval"]["every_frames"] and not cfg["eval"]["episodes"]:
         _fail("eval.episodes", 0, "an integer >= 1 when eval.every_frames > 0 (set eval.every_frames=0 to disable)")
     if builder != "gym":

@@ -33,15 +33,19 @@ from torchrl.modules import (
 )
 from torchrl.modules.distributions import OneHotCategorical, TanhNormal
 
-from torchrl_csac.modules import EnsembleMLP, OpaqueReLU, TanhLogStdNormalParams
+from torchrl_csac.modules import EnsembleMLP, OpaqueReLU, TanhLogStdNormalParams, TanhNormalMode
 
-__all__ = ["ACTIVATIONS", "make_actor_critic"]
+__all__ = ["ACTIVATIONS", "EVAL_ACTIONS", "SCALE_MAPPINGS", "evaluation_policy", "make_actor_critic"]
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+#: How the actor's output becomes the policy std: TorchRL's NormalParamExtractor, or a tanh-squashed log-std.
+SCALE_MAPPINGS = ("biased_softplus", "tanh_log_std")
+#: The deterministic action of the evaluation: tanh of the mean, or the squashed density's mode.
+EVAL_ACTIONS = ("mean", "mode")
 
 
 def _normal_params(net_cfg: Mapping[str, Any]) -> nn.Module:
-    if net_cfg.get("scale_mapping", "biased_softplus") == "tanh_log_std":
+    if net_cfg.get("scale_mapping", SCALE_MAPPINGS[0]) == "tanh_log_std":
         low, high = net_cfg.get("log_std_bounds", (-5.0, 2.0))
         return TanhLogStdNormalParams(low, high)
     return NormalParamExtractor(
@@ -138,6 +142,22 @@ def make_actor_critic(
         actor(td)
         qvalue(td)
     return actor, qvalue, exploration_policy
+
+
+def evaluation_policy(actor, action: str = "mean"):
+    """The deterministic policy of the evaluation episodes. ``"mean"``: the actor itself under
+    ``ExplorationType.DETERMINISTIC`` (a ``TanhNormal``'s tanh of the mean; the actor of a
+    deterministic or discrete loss). ``"mode"``: the mode of the actor's ``TanhNormal``
+    (:class:`~torchrl_csac.modules.TanhNormalMode`), from the same ``(loc, scale)`` network, so
+    it always acts with the actor's current weights."""
+    if action == "mean":
+        return actor
+    params_module, dist_module = actor.module[0], actor.module[-1]
+    if getattr(dist_module, "distribution_class", None) is not TanhNormal:
+        raise ValueError(f"eval.action={action!r} needs a TanhNormal actor (loss=csac or sac)")
+    kwargs = dist_module.distribution_kwargs
+    mode = TanhNormalMode(kwargs["low"], kwargs["high"]).to(kwargs["low"].device)
+    return TensorDictSequential(params_module, TensorDictModule(mode, in_keys=["loc", "scale"], out_keys=["action"]))
 
 
 def _categorical_actor_critic(net_cfg, env, action_spec, device, compiled):

@@ -45,8 +45,9 @@ class MemberReplayBuffers:
     a CPU than TorchRL's ``ReplayBufferEnsemble`` or one gather from a ``[N, K]`` storage.)
     """
 
-    def __init__(self, rb_cfg: Mapping[str, Any], members: int, *, run_dir: str | Path, device: str = "cpu"):
-        self.buffers = [make_replay_buffer(rb_cfg, run_dir=run_dir, device=device) for _ in range(members)]
+    def __init__(self, rb_cfg: Mapping[str, Any], members: int, **buffer_kwargs):
+        """``buffer_kwargs``: :func:`~torchrl_csac.recipe.replay.make_replay_buffer`'s, for each member's buffer."""
+        self.buffers = [make_replay_buffer(rb_cfg, **buffer_kwargs) for _ in range(members)]
 
     def extend(self, batch: TensorDictBase) -> None:
         """Add a ``[K, T]`` batch: row k goes to member k's buffer."""

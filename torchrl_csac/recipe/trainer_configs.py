@@ -9,17 +9,18 @@ loss: ``loss@loss: csac`` in the defaults list, or ``loss@loss=csac`` on the com
 """
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 from torchrl.trainers.algorithms.configs.objectives import SACLossConfig
+
+from torchrl_csac.objectives.csac import CSACLoss
 
 __all__ = ["CSACLossConfig", "register_configs"]
 
 
 def _make_csac_loss(*args, **kwargs):
     """Factory behind ``CSACLossConfig`` (mirrors TorchRL's ``_make_sac_loss``)."""
-    from torchrl_csac import CSACLoss
-
     gamma = kwargs.pop("gamma", None)
     for key in ("discrete", "action_space", "num_actions", "target_entropy_weight"):
         kwargs.pop(key, None)
@@ -35,18 +36,23 @@ def _make_csac_loss(*args, **kwargs):
     return loss
 
 
+#: CSACLoss's own defaults: the config's defaults are the constructor's.
+_DEFAULTS = {name: p.default for name, p in inspect.signature(CSACLoss.__init__).parameters.items()}
+
+
 @dataclass
 class CSACLossConfig(SACLossConfig):
-    """Hydra config for :class:`torchrl_csac.CSACLoss`: every ``SACLoss`` field plus CSAC's."""
+    """Hydra config for :class:`torchrl_csac.CSACLoss`: every ``SACLoss`` field plus CSAC's, with
+    ``CSACLoss``'s defaults."""
 
-    beta: float = 0.01
-    target_kl: float | None = None
-    prior_update: str = "soft"
-    prior_tau: float = 0.005
-    prior_period: int = 1000
-    kl_estimator: str = "exact"
-    kl_prior_grad: bool = True
-    compute_kl: bool | None = None
+    beta: float = _DEFAULTS["beta"]
+    target_kl: float | None = _DEFAULTS["target_kl"]
+    prior_update: str = _DEFAULTS["prior_update"]
+    prior_tau: float = _DEFAULTS["prior_tau"]
+    prior_period: int = _DEFAULTS["prior_period"]
+    kl_estimator: str = _DEFAULTS["kl_estimator"]
+    kl_prior_grad: bool = _DEFAULTS["kl_prior_grad"]
+    compute_kl: bool | None = _DEFAULTS["compute_kl"]
     _target_: str = "torchrl_csac.recipe.trainer_configs._make_csac_loss"
 
 
