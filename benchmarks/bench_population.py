@@ -42,19 +42,17 @@ def _matmul_gflops(threads: int) -> float:
 
 
 def _build(loss_name: str, members: int, compiled: bool):
-    from omegaconf import OmegaConf
     from tensordict import TensorDict
     from train import make_update
 
     from torchrl_csac.recipe.envs import make_env
     from torchrl_csac.recipe.losses import compile_update, make_loss, make_optimizer, population_scale
     from torchrl_csac.recipe.models import make_actor_critic
+    from torchrl_csac.recipe.schema import LOSS_SCHEMAS, NetworkConfig, OptimConfig, defaults
 
-    conf = ROOT / "conf"
-    net_cfg = OmegaConf.to_container(OmegaConf.load(conf / "network" / "mlp.yaml"))
-    loss_cfg = OmegaConf.to_container(OmegaConf.load(conf / "loss" / f"{loss_name}.yaml"))
+    net_cfg, optim_cfg = defaults(NetworkConfig), defaults(OptimConfig)
+    loss_cfg = defaults(LOSS_SCHEMAS[loss_name])
     loss_cfg["deactivate_vmap"] = not compiled
-    optim_cfg = OmegaConf.to_container(OmegaConf.load(conf / "optim" / "adam.yaml"))
     env = make_env({"task": "HalfCheetah", "version": "v4", "max_episode_steps": 1000}, num_envs=members)
     actor, qvalue, _ = make_actor_critic(net_cfg, env, compiled=compiled, members=members)
     loss, target_updater = make_loss(loss_cfg, actor, qvalue, env.action_spec_unbatched, members=members)
