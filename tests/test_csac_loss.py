@@ -820,3 +820,67 @@ def test_paper_variant_critic_target_is_sac_with_fixed_alpha_0_2():
 def test_kl_prior_grad_false_needs_the_sampled_kl():
     with pytest.raises(ValueError, match="kl_prior_grad=False needs kl_estimator='sample'"):
         CSACLoss(make_actor(), make_qvalue(), kl_prior_grad=False)
+
+
+def test_meta_alpha_gradient_is_the_finite_difference_of_the_updated_actors_critic_value():
+    """Meta-SAC: ``loss_alpha``'s gradient is d L_meta(theta'(alpha)) / d log alpha, where theta' is
+    one SGD step of the actor loss with that alpha and L_meta = -E min_i Q_i(s, tanh-mean action of
+    theta'). Checked against central differences of an independent computation (a copy of the actor
+    loaded with theta', run deterministically; the critics run one by one)."""
+    import copy
+
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    torch.manual_seed(0)
+    actor, qvalue = make_actor().double(), make_qvalue().double()
+    loss = CSACLoss(actor, qvalue, beta=0.2, alpha_init=0.3, prior_update="manual", alpha_tuning="meta",
+                    meta_lr=0.05)
+    with torch.no_grad():
+        loss.prior_actor_network_params.apply_(lambda p: p.add_(0.1 * torch.randn_like(p)))
+    batch = make_batch(64).apply(lambda t: t.double() if t.is_floating_point() else t)
+    torch.manual_seed(3)
+    _, metadata = loss.actor_loss(batch)
+    log_alpha = loss.log_alpha.detach().clone()
+
+    def meta_objective(shift: float) -> float:
+        loss.alpha_tuning = "target_entropy"
+        with torch.no_grad():
+            loss.log_alpha.copy_(log_alpha + shift)
+        torch.manual_seed(3)
+        actor_loss, _ = loss.actor_loss(batch)
+        params = loss.actor_network_params
+        keys = list(params.keys(True, True))
+        grads = torch.autograd.grad(actor_loss, [params.get(k) for k in keys])
+        updated = params.detach().clone()
+        for k, g in zip(keys, grads):
+            updated.set(k, params.get(k).detach() - 0.05 * g)
+        stepped = copy.deepcopy(loss.actor_network)
+        updated.to_module(stepped)
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            action = stepped(batch.clone())["action"]
+            values = []
+            for i in range(loss.num_qvalue_nets):
+                critic = copy.deepcopy(loss.qvalue_network)
+                loss.qvalue_network_params[i].detach().to_module(critic)
+                values.append(critic(batch.clone().set("action", action))["state_action_value"])
+        loss.alpha_tuning = "meta"
+        return -torch.stack(values).min(0)[0].mean().item()
+
+    eps = 1e-3
+    finite_difference = (meta_objective(eps) - meta_objective(-eps)) / (2 * eps)  # d L_meta / d log alpha
+    alpha = log_alpha.exp().item()
+    assert alpha * metadata["meta_alpha_grad"].item() == pytest.approx(finite_difference, rel=1e-4, abs=1e-9)
+    assert finite_difference != 0.0
+
+
+def test_meta_alpha_loss_moves_log_alpha_by_the_meta_gradient_and_refuses_a_fixed_alpha():
+    torch.manual_seed(0)
+    loss = CSACLoss(make_actor(), make_qvalue(), beta=0.1, alpha_tuning="meta")
+    out = loss(make_batch(32))
+    (grad,) = torch.autograd.grad(out["loss_alpha"], loss.log_alpha)
+    assert grad.shape == () and torch.isfinite(grad) and grad != 0
+    assert set(out.keys()) >= {"loss_actor", "loss_qvalue", "loss_alpha", "alpha", "kl"}
+    with pytest.raises(ValueError, match="fixed_alpha=False"):
+        CSACLoss(make_actor(), make_qvalue(), alpha_tuning="meta", fixed_alpha=True)
+    with pytest.raises(ValueError, match="alpha_tuning must be one of"):
+        CSACLoss(make_actor(), make_qvalue(), alpha_tuning="entropy")

@@ -92,7 +92,8 @@ def test_ensemble_members_are_initialised_like_nn_linear():
 
 # --------------------------------------------------------------------------------- the loss
 @pytest.mark.parametrize(
-    "kwargs", [{"beta": 0.05}, {"beta": 0.05, "target_kl": 0.02}, {"beta": 0.0, "compute_kl": False}]
+    "kwargs", [{"beta": 0.05}, {"beta": 0.05, "target_kl": 0.02}, {"beta": 0.0, "compute_kl": False},
+               {"beta": 0.05, "alpha_tuning": "meta"}]
 )
 def test_population_member_update_is_bit_for_bit_independent_of_the_other_members(kwargs):
     torch.manual_seed(1)

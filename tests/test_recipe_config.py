@@ -134,6 +134,8 @@ BAD = [
     ("eval.episodes=-1", "eval.episodes", ">= 0"),
     ("eval.action=median", "eval.action='median'", "'mean', 'mode'"),
     ("loss.n_steps=0", "loss.n_steps=0", ">= 1"),
+    ("loss.alpha_tuning=dual", "loss.alpha_tuning='dual'", "'target_entropy', 'meta'"),
+    ("loss=csac_paper loss.alpha_tuning=meta", "loss.alpha_tuning='meta'", "fixed_alpha=true"),
     ("loss.n_steps=3 loss.value_estimator=td_lambda", "loss.n_steps=3", "1 with loss.value_estimator=td_lambda"),
     ("loss.n_steps=3 collector=multi_sync", "loss.n_steps=3", "1 unless collector=single"),
     ("replay_buffer=ere replay_buffer.recent_eta=0", "replay_buffer.recent_eta=0", "(0.0, 1.0]"),
@@ -287,7 +289,7 @@ def test_every_schema_key_has_a_check_that_allows_its_default(cls):
                 walk(check, values[key], f"{prefix}{key}.")
             elif check is None:
                 assert key in ("name", "builder"), f"{prefix}{key} has no check"
-            elif values[key] != "":  # "": each option sets it (env.task)
+            elif values[key] != "" and not str(values[key]).startswith("${"):  # set by each option, or another key
                 assert check(values[key]) is None, f"{prefix}{key}={values[key]!r}: {check(values[key])}"
 
     walk(checks(cls), defaults(cls))

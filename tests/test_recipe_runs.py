@@ -39,7 +39,7 @@ def _assert_trained(run, frames: int = 400):
 
 
 @pytest.mark.parametrize("loss", ["csac", "sac", "td3", "csac eval.action=mode", "sac replay_buffer=ere",
-                                  "csac loss.n_steps=3", "td3 loss.n_steps=3"])
+                                  "csac loss.n_steps=3", "td3 loss.n_steps=3", "sac loss.alpha_tuning=meta"])
 def test_tiny_run_of_each_loss_trains_evaluates_and_checkpoints(tmp_path, loss):
     run = tmp_path / "run"
     summary = train_in_process(run, *TINY, *f"loss={loss}".split())

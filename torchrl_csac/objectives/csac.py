@@ -23,6 +23,7 @@ from torchrl_csac.objectives._checks import (
 )
 from torchrl_csac.objectives._fast_paths import actor_pass, critic_pass
 from torchrl_csac.objectives._members import MemberReductions
+from torchrl_csac.objectives._meta_alpha import ALPHA_TUNINGS, meta_alpha_gradient
 from torchrl_csac.objectives.kl import rsample_with_kl
 
 __all__ = ["CSACLoss"]
@@ -95,6 +96,13 @@ class CSACLoss(MemberReductions, SACLoss):
             metric); needs ``beta=0`` without ``target_kl``: the loss is then SACLoss, which is how
             a population of SAC runs is built. Defaults to ``None`` (computed whenever the
             policy has one, as a metric at ``beta=0``).
+        alpha_tuning (str, optional): how α adapts (unless ``fixed_alpha``). ``"target_entropy"``:
+            SACLoss's dual ascent towards ``target_entropy``; ``"meta"``: Meta-SAC's meta-gradient
+            (Wang & Ni, 2020), α follows the change of the critics' value of the deterministic
+            action that one actor step with the current α makes (``loss_alpha`` carries it).
+            Defaults to ``"target_entropy"``.
+        meta_lr (float, optional): with ``alpha_tuning="meta"``, the learning rate of the actor step
+            the meta-objective looks through (the actor's own). Defaults to ``3e-4``.
         num_members (int, optional): train a population of K independent runs with one loss:
             batches carry a leading member dim (``[K, *batch]``), the networks are K-member
             ensembles (e.g. :class:`~torchrl_csac.modules.EnsembleMLP`), :math:`\alpha` and
@@ -187,6 +195,8 @@ class CSACLoss(MemberReductions, SACLoss):
         kl_estimator: str = "exact",
         kl_prior_grad: bool = True,
         compute_kl: bool | None = None,
+        alpha_tuning: str = "target_entropy",
+        meta_lr: float = 3e-4,
         num_members: int | None = None,
         **kwargs,
     ) -> None:
@@ -214,6 +224,13 @@ class CSACLoss(MemberReductions, SACLoss):
         if not kl_prior_grad and kl_estimator != "sample":
             raise ValueError("kl_prior_grad=False needs kl_estimator='sample': the exact KL has no sample to detach")
         self.kl_estimator, self.kl_prior_grad = kl_estimator, bool(kl_prior_grad)
+        if alpha_tuning not in ALPHA_TUNINGS:
+            raise ValueError(f"alpha_tuning must be one of {ALPHA_TUNINGS}, got {alpha_tuning!r}.")
+        if not meta_lr > 0:
+            raise ValueError(f"meta_lr must be > 0, got {meta_lr}.")
+        if alpha_tuning == "meta" and self.fixed_alpha:
+            raise ValueError("alpha_tuning='meta' tunes alpha: it needs fixed_alpha=False.")
+        self.alpha_tuning, self.meta_lr = alpha_tuning, float(meta_lr)
         self._init_prior(beta, target_kl, prior_update, prior_tau, prior_period)
 
     def _make_vmap(self) -> None:
@@ -318,7 +335,10 @@ class CSACLoss(MemberReductions, SACLoss):
         min_q = self._q_values(tensordict, self._cached_detached_qvalue_params, action).min(0)[0].squeeze(-1)
         loss = self._per_member(self._alpha, log_prob) * log_prob - min_q + self._per_member(self._beta, kl) * kl
         loss = self._reduce_loss(loss, tensordict=tensordict, weights=self._maybe_get_priority_weight(tensordict))
-        return loss, {"log_prob": log_prob.detach(), "kl": kl.detach()}
+        metadata = {"log_prob": log_prob.detach(), "kl": kl.detach()}
+        if self.alpha_tuning == "meta" and torch.is_grad_enabled():
+            metadata["meta_alpha_grad"] = meta_alpha_gradient(self, tensordict, loss, log_prob)
+        return loss, metadata
 
     def _compute_target_v2(self, tensordict: TensorDictBase, next_prior: D.Distribution | None = None) -> Tensor:
         """The soft, KL-regularised TD target ``y``, built by the loss's value estimator."""
@@ -374,7 +394,10 @@ class CSACLoss(MemberReductions, SACLoss):
         prioritized replay), plus β's loss and the KL and β metrics."""
         log_prob, kl = actor_metadata["log_prob"], actor_metadata["kl"]
         weights = self._maybe_get_priority_weight(tensordict)
-        loss_alpha = self._reduce_loss(self._alpha_loss(log_prob), tensordict=tensordict, weights=weights)
+        if "meta_alpha_grad" in actor_metadata:  # Meta-SAC: d loss_alpha / d log α = α dL_meta/dα
+            loss_alpha = (self.log_alpha.exp() * actor_metadata["meta_alpha_grad"]).sum()
+        else:
+            loss_alpha = self._reduce_loss(self._alpha_loss(log_prob), tensordict=tensordict, weights=weights)
         tensordict.set(self.tensor_keys.priority, td_error)
         out = {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha}
         if self.adaptive_beta:

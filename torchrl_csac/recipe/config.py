@@ -181,6 +181,8 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         if shift is not None and col["ray"]["address"] is not None:
             _fail("collector.ray.address", col["ray"]["address"],
                   "null with env.shift (the workers share the shift's frame counter through a local file)")
+    if loss_cfg.get("alpha_tuning") == "meta" and loss_cfg["fixed_alpha"]:
+        _fail("loss.alpha_tuning", "meta", "target_entropy with loss.fixed_alpha=true (nothing to tune)")
     if loss_cfg["n_steps"] > 1:
         if loss_cfg["value_estimator"] != "td0":
             _fail("loss.n_steps", loss_cfg["n_steps"], f"1 with loss.value_estimator={loss_cfg['value_estimator']} "

@@ -51,6 +51,7 @@ _CSAC_KWARGS = _SAC_KWARGS + (
 _DISCRETE_SAC_KWARGS = tuple(k for k in _SAC_KWARGS if k != "target_entropy") + (
     "target_entropy", "target_entropy_weight")
 _DISCRETE_CSAC_KWARGS = _DISCRETE_SAC_KWARGS + ("beta", "target_kl", "prior_update", "prior_tau", "prior_period")
+_META_KWARGS = ("alpha_tuning", "meta_lr")  # CSACLoss's; loss=sac with alpha_tuning=meta is CSACLoss at beta=0
 _TD3_KWARGS = ("num_qvalue_nets", "loss_function", "policy_noise", "noise_clip", "deactivate_vmap")
 
 
@@ -69,6 +70,9 @@ def make_loss(
 ) -> tuple[LossModule, SoftUpdate]:
     """Build the loss module named by ``loss_cfg["name"]`` and its target-critic updater.
 
+    ``loss.alpha_tuning=meta`` (Meta-SAC) builds ``loss=sac`` as ``CSACLoss`` at ``beta=0``, which
+    has the meta-gradient temperature.
+
     ``members=K > 1`` (a population, with K-member ensemble networks): CSAC is ``CSACLoss`` with
     ``num_members=K``, and SAC is the same ``CSACLoss`` at ``beta=0``, which is ``SACLoss``
     exactly, with one temperature per member (``SACLoss``'s own temperature is a single scalar).
@@ -76,10 +80,11 @@ def make_loss(
     :func:`population_scale` gives the factor that restores each member's gradient.
     """
     name = loss_cfg["name"]
-    if name in ("csac", "csac_paper") or (name == "sac" and members > 1):
+    meta_alpha = loss_cfg.get("alpha_tuning") == "meta"
+    if name in ("csac", "csac_paper") or (name == "sac" and (members > 1 or meta_alpha)):
         from torchrl_csac import CSACLoss
 
-        kwargs = _kwargs(loss_cfg, _SAC_KWARGS if name == "sac" else _CSAC_KWARGS, action_spec)
+        kwargs = _kwargs(loss_cfg, (_SAC_KWARGS if name == "sac" else _CSAC_KWARGS) + _META_KWARGS, action_spec)
         if name == "sac":
             kwargs.update(beta=0.0, compute_kl=False)
         if members > 1:

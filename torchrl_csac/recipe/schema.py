@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from torchrl_csac.objectives._checks import KL_ESTIMATORS, LOSS_FUNCTIONS, PRIOR_UPDATES
+from torchrl_csac.objectives._meta_alpha import ALPHA_TUNINGS
 from torchrl_csac.objectives.csac import CSACLoss
 from torchrl_csac.recipe.collectors import COLLECTORS
 from torchrl_csac.recipe.loggers import LOGGERS
@@ -245,6 +246,10 @@ class SACLossConfig(_TemperatureKeys, LossConfig):
     name: str = key("sac", None, "the loss (set by the option; selects this schema)")
     target_entropy_per_action_dim: float = key(-0.5, any_number, "the `auto` target entropy per action dim "
                                                "(`SACLoss`'s own `auto` is -1 per dim)")
+    alpha_tuning: str = key("target_entropy", one_of(*ALPHA_TUNINGS), "how α adapts: towards `target_entropy`, "
+                            "or Meta-SAC's meta-gradient (Wang & Ni, 2020)")
+    meta_lr: float = key("${optim.lr_actor}", number(0.0, lo_open=True), "`meta`: the learning rate of the actor "
+                         "step the meta-objective looks through")
 
 
 @dataclass
