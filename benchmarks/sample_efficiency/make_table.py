@@ -43,6 +43,7 @@ LABELS = {
     "a001te05": "loss.alpha_init=0.01, target entropy -dim(A)/2",
     "sac_a001te05": "new defaults: alpha_init=0.01, target entropy -dim(A)/2 (population of 5)",
     "csac_a001te05": "CSAC at the new defaults (population of 5)",
+    "sac_g0995": "new defaults with loss.gamma=0.995 (population of 5)",
 }
 
 
