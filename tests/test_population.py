@@ -235,6 +235,38 @@ def test_population_run_writes_one_run_folder_per_member(tmp_path, loss):
     assert (run / "checkpoints").is_dir()
 
 
+@pytest.mark.timeout(400)
+def test_population_resumes_every_member_from_the_shared_checkpoint(tmp_path):
+    """``resume=`` continues the whole population: the checkpointed weights of every member are
+    loaded (learning rates too small to move them leave them exactly as saved), the counters go
+    on, and each member's logs continue in its own run folder."""
+    from recipe_helpers import run_train
+
+    from torchrl_csac.recipe.checkpoint import load_run, read_run_state, resolve_checkpoint_path
+
+    first = tmp_path / "first"
+    train_in_process(first, *TINY, "loss=csac", "population=2")
+    ckpt = resolve_checkpoint_path(first / "checkpoints")
+    assert read_run_state(ckpt)["frames"] == 400
+    saved, cfg = load_run(ckpt)
+    assert saved.num_members == 2 and cfg["population"] == 2
+    saved = saved.state_dict()
+    tiny_lr = [f"optim.{k}=1e-30" for k in ("lr_actor", "lr_critic", "lr_alpha")]
+    proc = run_train(tmp_path / "second", f"resume={first / 'checkpoints'}", "total_frames=600", *tiny_lr)
+    assert "finished: 600 frames, 500 updates" in proc.stdout, proc.stdout
+    resumed = read_run_state(first / "checkpoints")
+    assert resumed["frames"] == 600 and resumed["updates"] == 500
+    for member in ("seed0", "seed1"):
+        steps = [step for step, _ in csv_scalar(first / "members" / member, "eval/return")]
+        assert steps == [200, 400, 600], (member, steps)
+    final = load_run(first / "checkpoints")[0].state_dict()
+    online = [k for k in saved if k.startswith(("actor_network_params", "qvalue_network_params"))]
+    assert online
+    for key in online:
+        assert final[key].shape[0] == 2, key  # both members' weights
+        torch.testing.assert_close(final[key], saved[key], rtol=0, atol=0, msg=key)
+
+
 def test_population_nan_names_the_member(tmp_path):
     from train import NonFiniteLoss  # noqa: F401  (recipe module imported by train_in_process)
 

@@ -573,7 +573,8 @@ def load_run(path: str | Path, *, device: str = "cpu"):
     """Rebuild a run's loss module (actor, critics, targets, prior, α, β) from a checkpoint.
 
     Returns ``(loss_module, cfg)`` where ``cfg`` is the run's validated config. Use it to
-    evaluate or inspect a trained policy: ``loss_module.actor_network`` is the actor. A damaged
+    evaluate or inspect a trained policy: ``loss_module.actor_network`` is the actor (for a
+    population, the members' ensemble actor, member dim first). A damaged
     checkpoint raises :class:`CheckpointDamaged`; a folder gives its newest intact checkpoint.
     """
     from omegaconf import OmegaConf
@@ -585,13 +586,15 @@ def load_run(path: str | Path, *, device: str = "cpu"):
 
     path = resolve_checkpoint_path(path)
     cfg = validate(OmegaConf.create(Checkpoint.read_component(path, "config")))
-    env = make_env(cfg["env"])
+    members = cfg["population"]  # a population's loss holds every member (ensemble networks)
+    env = make_env(cfg["env"], num_envs=members) if members > 1 else make_env(cfg["env"])
     try:
         actor, qvalue, _ = make_actor_critic(
-            cfg["network"], env, stochastic=cfg["loss"]["name"] != "td3", device=device
+            cfg["network"], env, stochastic=cfg["loss"]["name"] != "td3", device=device, members=members
         )
-        loss, _ = make_loss(cfg["loss"], actor, qvalue, env.action_spec_unbatched)
+        loss, _ = make_loss(cfg["loss"], actor, qvalue, env.action_spec_unbatched, members=members)
     finally:
-        env.close()
+        if not env.is_closed:  # a batched env starts lazily: it may never have started
+            env.close()
     Checkpoint(loss=loss).load(path, components={"loss"}, map_location=device)
     return loss, cfg
