@@ -45,6 +45,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     change.add_argument("--fork-at", type=int, default=None, metavar="FRAMES",
                         help="the same for runs forked or resumed at a checkpoint of FRAMES frames (their "
                              "evaluation at FRAMES is the source run's, so it counts as before)")
+    p.add_argument("--baseline", metavar="ALGORITHM",
+                   help="add each algorithm's probability of a better final return than ALGORITHM's (rliable), "
+                        "e.g. --baseline sac")
+    p.add_argument("--reach", action="append", default=[], metavar="ENV=RETURN",
+                   help="add the frames each group's seeds took to first reach RETURN on ENV, e.g. "
+                        "--reach HalfCheetah-v4=3000 (repeatable)")
+    p.add_argument("--reference", metavar="CSV",
+                   help="a published curve drawn on the return plots (columns env, step, mean, std, seeds, label), "
+                        "e.g. benchmarks/reference/sac_simbav2_mujoco.csv")
     p.add_argument("--keep-duplicates", action="store_true",
                    help="keep every run sharing env/algorithm/seed (default: keep the longest one)")
     p.add_argument("--reps", type=int, default=50_000, help="bootstrap replications (default: %(default)s)")
@@ -56,6 +65,18 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error("--last-k must be >= 1")
     if args.max_frames is not None and args.max_frames < 1:
         p.error("--max-frames must be >= 1")
+    reach = {}
+    for item in args.reach:
+        env, sep, value = item.rpartition("=")
+        try:
+            reach[env] = float(value)
+        except ValueError:
+            env = ""
+        if not sep or not env:
+            p.error(f"--reach {item!r}: expected ENV=RETURN, e.g. HalfCheetah-v4=3000")
+    args.reach = reach
+    if args.reference and not Path(args.reference).is_file():
+        p.error(f"--reference {args.reference!r}: no such file")
     return args
 
 
@@ -83,6 +104,7 @@ def main(argv=None) -> int:
         result = write_results(
             runs, out, metric=args.metric, last_k=args.last_k, reps=args.reps, seed=args.bootstrap_seed,
             write_csv=write_csv, change_at=change_at, evaluated_after=args.fork_at is None,
+            baseline=args.baseline, reach=args.reach, reference=args.reference,
         )
     except (FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)

@@ -369,3 +369,41 @@ def test_shift_response_measures_return_before_dip_and_frames_to_recover(tmp_pat
     assert cli.main([str(run_dir), "--out", str(tmp_path / "out"), "--reps", "100", "--shift-at", "35000"]) == 0
     assert "| HalfCheetah-v4 | csac | 1 | 2000.0 | 1000.0 | 50.0 % | 0: 25,000 | 1/1 |" in (
         tmp_path / "out" / "recovery.md").read_text()
+
+
+def test_probability_of_improvement_counts_pairs_with_ties_as_half():
+    """P(X > Y) over all seed pairs: [3, 4] against [1, 2, 3.5] wins 2 of 3 and 3 of 3 pairs."""
+    p, lo, hi = R.probability_of_improvement([3.0, 4.0], [1.0, 2.0, 3.5], reps=2000)
+    assert p == pytest.approx(5 / 6) and 0.0 <= lo <= p <= hi <= 1.0
+    assert R.probability_of_improvement([1.0, 2.0], [1.0, 2.0], reps=500)[0] == pytest.approx(0.5)
+    assert R.probability_of_improvement([5.0, 6.0], [1.0, 2.0], reps=500)[:3] == (1.0, 1.0, 1.0)
+
+
+def test_frames_to_reach_is_the_first_evaluation_at_or_above_the_return(tmp_path):
+    run = R.load_run(make_run(tmp_path / "r", returns=[0.0, 5.0, 12.0, 8.0, 15.0, 20.0]))
+    assert R.frames_to_reach(run, 10.0) == 30_000
+    assert R.frames_to_reach(run, 5.0) == 20_000
+    assert R.frames_to_reach(run, 99.0) is None
+
+
+def test_comparison_table_and_reference_curve_through_the_command_line(five_seeds, tmp_path, capsys):
+    """--baseline adds P(final > baseline) per algorithm, --reach the frames each group took to
+    reach a return, --reference draws a published curve on the return plot."""
+    reference = tmp_path / "reference.csv"
+    reference.write_text("env,step,mean,std,seeds,label\n"
+                         + "".join(f"HalfCheetah-v4,{s},{s / 1000},1.0,10,published\n" for s in STEPS))
+    out = tmp_path / "cmp"
+    cli = _load_cli()
+    assert cli.main([str(five_seeds), "--out", str(out), "--reps", "1000", "--baseline", "sac",
+                     "--reach", "HalfCheetah-v4=25", "--reference", str(reference)]) == 0
+    table = (out / "results.md").read_text()
+    # csac finals 1, 2, 3, 4, 100 against sac's 10, 20, 30: only the 100 wins (3 of 15 pairs).
+    csac_row = next(line for line in table.splitlines() if line.startswith("| HalfCheetah-v4 | csac | 0."))
+    assert csac_row.startswith("| HalfCheetah-v4 | csac | 0.20 [") and csac_row.endswith("| 20,000 (1/5 reached 25) |")
+    assert "| HalfCheetah-v4 | sac | – | 20,000 (1/3 reached 25) |" in table  # only the seed ending at 30
+    assert (out / "curves_HalfCheetah-v4.png").read_bytes()[:8] == PNG_MAGIC
+    curves = R.read_reference_csv(reference)
+    assert list(curves) == ["HalfCheetah-v4"] and curves["HalfCheetah-v4"][3] == "published"
+    with pytest.raises(SystemExit):
+        cli.main([str(five_seeds), "--out", str(out), "--reach", "HalfCheetah-v4"])
+    assert "expected ENV=RETURN" in capsys.readouterr().err

@@ -24,14 +24,15 @@ import re
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
 __all__ = [
     "EVAL_TAG", "KL_TAG", "BETA_TAG", "Run", "GroupSummary",
     "discover_runs", "load_run", "read_scalars", "dedupe_runs", "truncate_runs", "protocol_line", "write_runs_csv",
-    "final_returns", "summarize", "iqm_with_ci", "mean_curve",
+    "final_returns", "summarize", "iqm_with_ci", "mean_curve", "probability_of_improvement", "frames_to_reach",
+    "comparison_table", "read_reference_csv",
     "markdown_table", "plot_curves", "write_curves_csv", "read_curves_csv", "write_results",
 ]
 
@@ -315,6 +316,100 @@ def iqm_with_ci(
     return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
 
 
+def probability_of_improvement(
+    x: np.ndarray, y: np.ndarray, *, reps: int = 50_000, seed: int = 0, ci: float = 0.95
+) -> tuple[float, float, float]:
+    """P(X > Y) of two sets of per-seed scores (ties count half), with its stratified-bootstrap
+    percentile CI: rliable's ``metrics.probability_of_improvement`` through
+    ``get_interval_estimates`` on the pair."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    x = np.asarray(x, dtype=float).reshape(-1, 1)
+    y = np.asarray(y, dtype=float).reshape(-1, 1)
+    point = float(metrics.probability_of_improvement(x, y))
+    if len(x) < 2 or len(y) < 2:
+        return point, math.nan, math.nan
+    state = np.random.get_state()  # rliable draws from the global np.random (see iqm_with_ci)
+    np.random.seed(seed)
+    try:
+        _, interval = rly.get_interval_estimates(
+            {"pair": (x, y)},
+            lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
+            reps=reps,
+            confidence_interval_size=ci,
+        )
+    finally:
+        np.random.set_state(state)
+    return point, float(interval["pair"][0, 0]), float(interval["pair"][1, 0])
+
+
+def frames_to_reach(run: Run, threshold: float, *, metric: str = EVAL_TAG) -> float | None:
+    """The first evaluation's env frames at which ``run``'s ``metric`` is at least ``threshold``
+    (``None`` if it never is)."""
+    steps, values = run.curves[metric]
+    reached = np.flatnonzero(np.asarray(values) >= threshold)
+    return float(steps[reached[0]]) if len(reached) else None
+
+
+def comparison_table(
+    runs: Sequence[Run], summaries: Sequence[GroupSummary], *, baseline: str | None = None,
+    reach: Mapping[str, float] | None = None, metric: str = EVAL_TAG, reps: int = 50_000, seed: int = 0,
+) -> str:
+    """Per env and algorithm: the probability that its final return beats ``baseline``'s (with
+    its 95 % CI), and the frames its seeds took to first reach ``reach[env]`` (median over the
+    seeds that did, and how many did)."""
+    reach = dict(reach or {})
+    groups = group_runs(runs)
+    finals = {(s.env, s.algorithm): s.finals for s in summaries}
+    head = ["env", "algorithm"]
+    if baseline:
+        head.append(f"P(final > {baseline}) [95% CI]")
+    if reach:
+        head.append("frames to reach (median, seeds that reached)")
+    lines = ["| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
+    for (env, algorithm), group in groups.items():
+        row = [env, algorithm]
+        if baseline:
+            base = finals.get((env, baseline))
+            if algorithm == baseline or base is None:
+                row.append("–")
+            else:
+                p, lo, hi = probability_of_improvement(finals[(env, algorithm)], base, reps=reps, seed=seed)
+                row.append(f"{p:.2f} [{_num(lo, 2)}, {_num(hi, 2)}]")
+        if reach:
+            if env in reach:
+                frames = [f for f in (frames_to_reach(r, reach[env], metric=metric) for r in group) if f is not None]
+                median = f"{int(np.median(frames)):,}" if frames else "never"
+                row.append(f"{median} ({len(frames)}/{len(group)} reached {reach[env]:g})")
+            else:
+                row.append("–")
+        lines.append("| " + " | ".join(row) + " |")
+    notes = []
+    if baseline:
+        notes.append(f"P(final > {baseline}): the probability that a seed of the row's algorithm ends above a seed of "
+                     f"{baseline} (final returns as in the table above; ties count half), rliable's "
+                     "probability_of_improvement with a 95 % stratified-bootstrap CI; 0.5 is no difference.")
+    if reach:
+        notes.append("Frames to reach: the first evaluation at or above the return named, per seed.")
+    return "\n".join(lines) + "\n\n" + " ".join(notes) + "\n"
+
+
+def read_reference_csv(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, str]]:
+    """A reference curve CSV (columns ``env, step, mean, std, seeds, label``, as
+    ``benchmarks/reference/make_reference.py`` writes it): env -> (steps, mean, std, label)."""
+    rows: dict[str, list] = defaultdict(list)
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            rows[row["env"]].append((float(row["step"]), float(row["mean"]), float(row["std"]), row["label"]))
+    out = {}
+    for env, values in rows.items():
+        values.sort()
+        steps, mean, std, labels = zip(*values)
+        out[env] = (np.asarray(steps), np.asarray(mean), np.asarray(std), labels[0])
+    return out
+
+
 @dataclass
 class GroupSummary:
     env: str
@@ -522,9 +617,11 @@ def _slug(text: str) -> str:
 
 def plot_curves(
     runs: Sequence[Run], out_dir: str | Path, *, metric: str = EVAL_TAG, prefix: str = "curves",
-    ylabel: str | None = None,
+    ylabel: str | None = None, reference: Mapping[str, tuple] | None = None,
 ) -> list[Path]:
-    """One PNG per env: per algorithm the mean across seeds and its 95 % CI band vs env frames."""
+    """One PNG per env: per algorithm the mean across seeds and its 95 % CI band vs env frames;
+    with ``reference`` (:func:`read_reference_csv`), that env's published curve as a dashed line
+    with a ±1 std band, up to the frames the runs reach."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -543,6 +640,13 @@ def plot_curves(
             (line,) = ax.plot(grid, mean, label=f"{algorithm} (n={len(group)})")
             if len(group) > 1:
                 ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
+        if reference and env in reference:
+            steps, ref_mean, ref_std, label = reference[env]
+            last = max(r.curves[metric][0][-1] for group in algos.values() for r in group)
+            keep = steps <= last * 1.05
+            ax.plot(steps[keep], ref_mean[keep], "k--", label=f"{label} (mean ± std)")
+            ax.fill_between(steps[keep], (ref_mean - ref_std)[keep], (ref_mean + ref_std)[keep], color="k",
+                            alpha=0.08, linewidth=0)
         ax.set_title(f"{env}: mean and 95% CI across seeds")
         ax.set_xlabel("env frames")
         ax.set_ylabel(ylabel or metric)
@@ -648,11 +752,16 @@ def write_results(
     write_csv: bool = True,
     change_at: float | None = None,
     evaluated_after: bool = True,
+    baseline: str | None = None,
+    reach: Mapping[str, float] | None = None,
+    reference: str | Path | None = None,
 ) -> dict[str, object]:
     """Write ``results.md`` (table), ``summary.csv`` (its numbers), ``curves.csv`` (raw curves) and
     ``runs.csv`` (each run's protocol fields), both unless ``write_csv`` is false,
     ``curves_<env>.png`` / ``kl_<env>.png``, and with ``change_at`` the dip-and-recovery table
-    ``recovery.md`` (:func:`shift_table`, with ``evaluated_after``) into ``out_dir``."""
+    ``recovery.md`` (:func:`shift_table`, with ``evaluated_after``) into ``out_dir``. With
+    ``baseline`` or ``reach``, ``results.md`` gains :func:`comparison_table`; with ``reference`` (a
+    CSV for :func:`read_reference_csv`), the return plots show the published curve."""
     runs = [r for r in runs if metric in r.curves]
     if not runs:
         raise ValueError(f"no run has '{metric}' scalars")
@@ -660,6 +769,9 @@ def write_results(
     out_dir.mkdir(parents=True, exist_ok=True)
     summaries = summarize(runs, metric=metric, last_k=last_k, reps=reps, seed=seed)
     table = markdown_table(summaries, last_k=last_k, metric=metric)
+    if baseline or reach:
+        table += "\n" + comparison_table(runs, summaries, baseline=baseline, reach=reach, metric=metric, reps=reps,
+                                         seed=seed)
     if any(r.meta for r in runs):
         table += "\n" + protocol_line(runs) + "\n"
     (out_dir / "results.md").write_text(table)
@@ -676,7 +788,8 @@ def write_results(
                         " ".join(repr(float(x)) for x in s.finals), s.mean, s.std, s.iqm, s.ci_low, s.ci_high,
                         "" if s.kl is None else s.kl, "" if s.beta is None else s.beta])
     ylabel = "evaluation return" if metric == EVAL_TAG else metric
-    pngs = plot_curves(runs, out_dir, metric=metric, prefix="curves", ylabel=ylabel)
+    published = read_reference_csv(reference) if reference else None
+    pngs = plot_curves(runs, out_dir, metric=metric, prefix="curves", ylabel=ylabel, reference=published)
     if any(KL_TAG in r.curves for r in runs):
         pngs += plot_curves(runs, out_dir, metric=KL_TAG, prefix="kl", ylabel="KL(π ‖ prior) (train/kl)")
     csv_path = None
