@@ -111,7 +111,7 @@ BAD = [
     ("loss.kl_estimator=mc", "loss.kl_estimator", "'exact', 'sample'"),
     ("loss.beta=-1", "loss.beta=-1", "[0.0, inf)"),
     ("loss.target_kl=0", "loss.target_kl=0", "null or"),
-    ("loss.gamma=1.5", "loss.gamma=1.5", "(0.0, 1.0]"),
+    ("loss.gamma=1.5", "loss.gamma=1.5", "'auto' or a number in (0.0, 1.0]"),
     ("loss.loss_function=huber", "loss.loss_function", "'l1', 'l2', 'smooth_l1'"),
     ("loss.value_estimator=gae", "loss.value_estimator", "'td0', 'td1', 'td_lambda'"),
     ("collector.frames_per_batch=0", "collector.frames_per_batch=0", ">= 1"),
@@ -330,3 +330,12 @@ def test_prior_defaults_are_csaclosss_own():
     recipe = defaults(CSACLossConfig)
     for key in ("beta", "target_kl", "prior_update", "prior_tau", "prior_period", "kl_estimator", "kl_prior_grad"):
         assert recipe[key] == signature[key].default, key
+
+
+@pytest.mark.parametrize("env,gamma", [("halfcheetah", 0.995), ("pendulum", 0.975), ("cartpole", 0.99)])
+def test_auto_gamma_sets_the_horizon_to_a_fifth_of_the_episode(env, gamma):
+    loss = "discrete_sac" if env == "cartpole" else "sac"
+    cfg = validate(compose(f"env={env}", f"loss={loss}", "loss.gamma=auto"))
+    assert cfg["loss"]["gamma"] == pytest.approx(gamma)
+    assert validate(compose(f"env={env}", f"loss={loss}", "loss.gamma=auto", "env.max_episode_steps=50"))[
+        "loss"]["gamma"] == pytest.approx(0.95)  # the lower bound

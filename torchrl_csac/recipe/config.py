@@ -204,6 +204,10 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         _fail("population", cfg["population"], f"1 with loss={loss_cfg['name']} (populations are continuous-action)")
     _check_population(cfg)
     _check_frame_budget(cfg["total_frames"], col["init_random_frames"], resumed_frames)
+    if loss_cfg["gamma"] == "auto":
+        from torchrl_csac.recipe.schema import auto_gamma
+
+        loss_cfg["gamma"] = auto_gamma(cfg["env"]["max_episode_steps"])
     if cfg["compile"]["enabled"] == "auto":
         learning_frames = cfg["total_frames"] - cfg["collector"]["init_random_frames"]
         cfg["compile"]["enabled"] = learning_frames >= AUTO_COMPILE_MIN_FRAMES

@@ -125,6 +125,18 @@ def _version(v) -> str | None:
     return None if isinstance(v, str) and re.fullmatch(r"v\d+", v) else "a gymnasium version such as 'v4' or 'v5'"
 
 
+def _gamma(v) -> str | None:
+    ok = v == "auto" or (_is_num(v) and 0 < v <= 1)
+    return None if ok else "'auto' or a number in (0.0, 1.0]"
+
+
+def auto_gamma(max_episode_steps: int) -> float:
+    """``gamma=auto``: the discount whose horizon is a fifth of the episode, ``1 - 5 / T``, within
+    [0.95, 0.995] (the heuristic of TD-MPC2 and SimbaV2: 0.995 for 1000-step MuJoCo episodes)."""
+    horizon = max_episode_steps / 5
+    return min(max((horizon - 1) / horizon, 0.95), 0.995)
+
+
 def _compile_enabled(v) -> str | None:
     return None if v == "auto" or isinstance(v, bool) else "'auto', true or false"
 
@@ -200,7 +212,7 @@ class LossConfig:
     """Keys of every loss."""
 
     name: str = key("", None, "the loss (set by the option; selects this schema)")
-    gamma: float = key(0.99, number(0.0, 1.0, lo_open=True), "discount")
+    gamma: Any = key(0.99, _gamma, "discount; `auto`: 1 - 5 / env.max_episode_steps within [0.95, 0.995]")
     value_estimator: str = key("td0", one_of(*VALUE_ESTIMATORS), "return estimate of the critic target")
     lmbda: float = key(0.95, number(0.0, 1.0), "λ of `td_lambda`")
     n_steps: int = key(1, integer(1), "n-step returns through `torchrl_csac.transforms.NStepTransform` in the "
