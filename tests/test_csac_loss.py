@@ -709,6 +709,7 @@ def test_loss_moves_with_to_including_the_prior():
     assert all(t.dtype == torch.float64 for t in loss.prior_actor_network_params.values(True, True))
 
 
+@pytest.mark.slow  # compiles the loss: tens of seconds
 def test_compiled_forward_matches_eager():
     loss = make_loss(target_kl=0.05, prior_update="hard", prior_period=2)
     perturb_prior(loss)

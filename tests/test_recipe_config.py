@@ -234,6 +234,7 @@ print("CSAC-TRAINER-OK")
 """
 
 
+@pytest.mark.slow  # a subprocess importing TorchRL's trainer stack, then a short training
 @pytest.mark.timeout(300)
 def test_torchrl_sac_trainer_trains_csac_by_switching_the_loss(tmp_path):
     """``loss/csac`` is in TorchRL's ConfigStore, and TorchRL's config-based SACTrainer, composed

@@ -31,6 +31,7 @@ def test_robot_task_trains_and_logs_its_episode_metrics(tmp_path, env, module, m
     assert csv_scalar(run_dir, "eval/return")
 
 
+@pytest.mark.slow  # two collector worker processes
 def test_friction_shift_reaches_every_worker_at_the_configured_frame(tmp_path):
     run_dir = tmp_path / "shift"
     run_train(

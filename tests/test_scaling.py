@@ -199,6 +199,7 @@ def test_ray_launcher_sweep_runs_two_jobs(tmp_path):
 
 
 @needs_ray
+@pytest.mark.slow  # starts a local Ray instance: 30 s to minutes on a busy 2-core machine
 @pytest.mark.timeout(300)
 def test_ray_worker_that_cannot_build_its_env_fails_with_the_cause():
     """The env is built on the worker (a remote node may lack a package the trainer has): its
