@@ -86,7 +86,9 @@ class EmphasizeRecentSampler(Sampler):
             raise ValueError("EmphasizeRecentSampler needs a one-dimensional storage")
         self._updates += 1
         window = self.recent_count(stored, self._updates)
-        offsets = torch.randint(window, (batch_size,), generator=storage._rng, device=getattr(storage, "device", None))
+        # The storage's generator when it has one (TorchRL storages seed it with the buffer's seed).
+        generator = getattr(storage, "_rng", None)
+        offsets = torch.randint(window, (batch_size,), generator=generator, device=getattr(storage, "device", None))
         return (self._newest - offsets) % storage.max_size, {}
 
     def _empty(self) -> None:

@@ -41,13 +41,19 @@ class NStepTransform(MultiStepTransform):
         gamma (float): the discount of the summed rewards (the loss's).
     """
 
+    def __init__(self, n_steps: int, gamma: float, **kwargs) -> None:
+        super().__init__(n_steps, gamma, **kwargs)
+        self._flag_tail = None  # the end flags of the rows held back for the next call
+
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase | None:
+        # Every end flag of the stream so far that a window may still end on: the held-back rows'
+        # and this call's, in order (the parent holds back the same last n rows).
+        new_flags = tensordict.get("next").select(*self.done_keys, strict=False)
+        flags = new_flags if self._flag_tail is None else torch.cat([self._flag_tail, new_flags], -1)
+        self._flag_tail = flags[..., -self.n_steps:].clone()
         out = super()._inv_call(tensordict)
         if out is None:
             return None
-        # The flags of the steps the windows end on: this call's rows, then the rows kept for the next.
-        flags = torch.cat([out.get("next").select(*self.done_keys, strict=False),
-                           self._buffer.get("next").select(*self.done_keys, strict=False)], -1)
         steps = out.get("steps_to_next_obs")
         end = torch.arange(out.shape[-1], device=steps.device).expand(out.shape) + steps.reshape(out.shape) - 1
         for key, flag in flags.items():
