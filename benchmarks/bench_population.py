@@ -48,11 +48,12 @@ def _build(loss_name: str, members: int, compiled: bool):
     from torchrl_csac.recipe.envs import make_env
     from torchrl_csac.recipe.losses import compile_update, make_loss, make_optimizer, population_scale
     from torchrl_csac.recipe.models import make_actor_critic
-    from torchrl_csac.recipe.schema import LOSS_SCHEMAS, NetworkConfig, OptimConfig, defaults
+    from torchrl_csac.recipe.schema import LOSS_SCHEMAS, NetworkConfig, OptimConfig, auto_gamma, defaults
 
     net_cfg, optim_cfg = defaults(NetworkConfig), defaults(OptimConfig)
     loss_cfg = defaults(LOSS_SCHEMAS[loss_name])
     loss_cfg["deactivate_vmap"] = not compiled
+    loss_cfg["gamma"] = auto_gamma(1000)  # what validate() resolves gamma=auto to for HalfCheetah
     env = make_env({"task": "HalfCheetah", "version": "v4", "max_episode_steps": 1000}, num_envs=members)
     actor, qvalue, _ = make_actor_critic(net_cfg, env, compiled=compiled, members=members)
     loss, target_updater = make_loss(loss_cfg, actor, qvalue, env.action_spec_unbatched, members=members)

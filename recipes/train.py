@@ -1,6 +1,6 @@
 """Train CSAC (or the SAC / TD3 baselines) with TorchRL: ``python recipes/train.py``.
 
-Defaults: CSAC on HalfCheetah-v4, 2x256 MLPs, Adam 3e-4, batch 256, gamma 0.99, 1e6 replay,
+Defaults: CSAC on HalfCheetah-v4, 2x256 MLPs, Adam 3e-4, batch 256, gamma 0.995, 1e6 replay,
 one update per env step after 5000 random frames. Everything is a Hydra override, e.g.
 
     python recipes/train.py loss=sac env=hopper seed=1

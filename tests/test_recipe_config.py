@@ -23,7 +23,7 @@ def test_config_has_every_section_and_the_compile_options():
 
 
 def test_defaults_are_csac_on_halfcheetah_v4_with_the_usual_sac_hyperparameters():
-    """2x256 MLPs, Adam 3e-4 for actor and critics, batch 256 from a 1e6 replay, gamma 0.99,
+    """2x256 MLPs, Adam 3e-4 for actor and critics, batch 256 from a 1e6 replay, gamma 0.995 (auto),
     target smoothing 0.995, one update per env step after random warm-up frames; a default run
     (1e6 frames) is long enough for ``compile.enabled=auto`` to compile its update."""
     cfg = validate(compose())
@@ -31,7 +31,7 @@ def test_defaults_are_csac_on_halfcheetah_v4_with_the_usual_sac_hyperparameters(
     assert cfg["network"]["hidden_sizes"] == [256, 256]
     assert cfg["optim"]["lr_actor"] == cfg["optim"]["lr_critic"] == 3e-4
     assert cfg["replay_buffer"]["batch_size"] == 256 and cfg["replay_buffer"]["size"] == 1_000_000
-    assert cfg["loss"]["gamma"] == 0.99 and cfg["loss"]["target_update_eps"] == 0.995
+    assert cfg["loss"]["gamma"] == 0.995 and cfg["loss"]["target_update_eps"] == 0.995
     assert cfg["collector"]["utd_ratio"] == 1.0 and cfg["collector"]["init_random_frames"] > 0
     assert compose().compile.enabled == "auto" and cfg["compile"]["enabled"] is True
 
@@ -39,12 +39,14 @@ def test_defaults_are_csac_on_halfcheetah_v4_with_the_usual_sac_hyperparameters(
 @pytest.mark.parametrize("loss", ["sac", "csac"])
 def test_sample_efficiency_defaults_are_pinned(loss):
     """The defaults of docs/sample_efficiency.md: initial temperature 0.01, auto-tuned towards
-    -dim(A)/2 (SACLoss's own: 1.0 and -dim(A)); 1000-frame collection rounds (one update per frame);
+    -dim(A)/2 (SACLoss's own: 1.0 and -dim(A)); gamma from the episode length (0.995 for
+    HalfCheetah's 1000 steps); 1000-frame collection rounds (one update per frame);
     TorchRL's biased-softplus policy scale; 5000 random frames; 5 evaluation episodes."""
     cfg = validate(compose(f"loss={loss}"))
     assert cfg["loss"]["alpha_init"] == 0.01 and cfg["loss"]["fixed_alpha"] is False
     assert cfg["loss"]["target_entropy"] == "auto" and cfg["loss"]["target_entropy_per_action_dim"] == -0.5
     assert cfg["loss"]["loss_function"] == "l2"
+    assert compose(f"loss={loss}").loss.gamma == "auto" and cfg["loss"]["gamma"] == 0.995  # 1000-step episodes
     assert cfg["collector"]["frames_per_batch"] == 1000 and cfg["collector"]["utd_ratio"] == 1.0
     assert cfg["collector"]["init_random_frames"] == 5000
     assert cfg["network"]["scale_mapping"] == "biased_softplus"

@@ -8,6 +8,7 @@ defaults:
   - /schema/loss/csac@_here_
   - _self_
 name: csac_paper
+gamma: 0.99                   # the code's discount
 alpha_init: 0.2               # sigma, fixed
 fixed_alpha: true
 beta: 0.5                     # tau, fixed

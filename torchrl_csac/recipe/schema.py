@@ -212,7 +212,8 @@ class LossConfig:
     """Keys of every loss."""
 
     name: str = key("", None, "the loss (set by the option; selects this schema)")
-    gamma: Any = key(0.99, _gamma, "discount; `auto`: 1 - 5 / env.max_episode_steps within [0.95, 0.995]")
+    gamma: Any = key("auto", _gamma, "discount; `auto`: 1 - 5 / env.max_episode_steps within [0.95, 0.995] (0.995 "
+                     "for 1000-step MuJoCo episodes; docs/sample_efficiency.md)")
     value_estimator: str = key("td0", one_of(*VALUE_ESTIMATORS), "return estimate of the critic target")
     lmbda: float = key(0.95, number(0.0, 1.0), "λ of `td_lambda`")
     n_steps: int = key(1, integer(1), "n-step returns through `torchrl_csac.transforms.NStepTransform` in the "
