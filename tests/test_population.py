@@ -267,6 +267,19 @@ def test_population_resumes_every_member_from_the_shared_checkpoint(tmp_path):
         torch.testing.assert_close(final[key], saved[key], rtol=0, atol=0, msg=key)
 
 
+def test_population_trains_with_the_sac_family_options_together(tmp_path):
+    """n-step returns and ERE per member buffer, mode evaluation and the Meta-SAC temperature per
+    member, all in one population run."""
+    run = tmp_path / "run"
+    summary = train_in_process(run, *TINY, "loss=csac", "population=2", "loss.n_steps=3", "replay_buffer=ere",
+                               "replay_buffer.recent_min=50", "eval.action=mode", "loss.alpha_tuning=meta")
+    assert summary["frames"] == 400 and summary["updates"] == 300
+    for member in ("seed0", "seed1"):
+        assert [step for step, _ in csv_scalar(run / "members" / member, "eval/return")] == [200, 400]
+        alphas = [value for _, value in csv_scalar(run / "members" / member, "train/alpha")]
+        assert alphas[-1] != alphas[0]  # the meta-gradient moved each member's temperature
+
+
 def test_population_nan_names_the_member(tmp_path):
     from train import NonFiniteLoss  # noqa: F401  (recipe module imported by train_in_process)
 
