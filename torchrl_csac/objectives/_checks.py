@@ -18,6 +18,7 @@ from torchrl.data.tensor_specs import Composite
 from torchrl_csac.objectives.kl import missing_kl
 
 PRIOR_UPDATES = ("soft", "hard", "step", "manual")
+ALPHA_TUNINGS = ("target_entropy", "meta")
 KL_ESTIMATORS = ("exact", "sample")
 LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
 
@@ -32,7 +33,9 @@ def _check_members(num_members, sac_kwargs) -> None:
                          "every member's rows")
 
 
-def _check_arguments(*, beta, target_kl, prior_update, prior_tau, prior_period, kl_estimator, value_network) -> None:
+def _check_arguments(*, beta, target_kl, prior_update, prior_tau, prior_period, kl_estimator, value_network,
+                     kl_prior_grad=True, compute_kl=None, alpha_tuning="target_entropy", meta_lr=3e-4,
+                     fixed_alpha=False) -> None:
     if value_network is not None:
         raise ValueError(
             "CSACLoss takes no value_network: it is SAC in its v2 form (critics only); leave value_network=None."
@@ -51,6 +54,16 @@ def _check_arguments(*, beta, target_kl, prior_update, prior_tau, prior_period, 
         raise ValueError(f"prior_period must be an integer >= 1, got {prior_period!r}.")
     if kl_estimator not in KL_ESTIMATORS:
         raise ValueError(f"kl_estimator must be one of {KL_ESTIMATORS}, got {kl_estimator!r}.")
+    if compute_kl is False and (beta > 0 or target_kl is not None):
+        raise ValueError(f"compute_kl=False needs beta=0 and target_kl=None, got beta={beta}, target_kl={target_kl}")
+    if not kl_prior_grad and kl_estimator != "sample":
+        raise ValueError("kl_prior_grad=False needs kl_estimator='sample': the exact KL has no sample to detach")
+    if alpha_tuning not in ALPHA_TUNINGS:
+        raise ValueError(f"alpha_tuning must be one of {ALPHA_TUNINGS}, got {alpha_tuning!r}.")
+    if not meta_lr > 0:
+        raise ValueError(f"meta_lr must be > 0, got {meta_lr}.")
+    if alpha_tuning == "meta" and fixed_alpha:
+        raise ValueError("alpha_tuning='meta' tunes alpha: it needs fixed_alpha=False.")
 
 
 def _check_loss_function(loss_function) -> None:

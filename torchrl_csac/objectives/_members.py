@@ -8,6 +8,7 @@ k gets the gradient its own run would get, and each metric is one value per memb
 """
 from __future__ import annotations
 
+import torch
 from tensordict import TensorDictBase
 from torch import Tensor
 
@@ -18,6 +19,17 @@ class MemberReductions:
     """Mixin for a SAC-family loss (before it in the bases): the member-aware hooks."""
 
     num_members: int | None = None  # a single run unless the loss is built with num_members
+
+    def _init_members(self, num_members: int | None) -> None:
+        """Set ``num_members`` and give each member its own temperature (``log_alpha`` of shape [K])."""
+        self.num_members = num_members
+        if num_members is None:
+            return
+        log_alpha = self.log_alpha.detach().expand(num_members).clone()
+        if isinstance(self.log_alpha, torch.nn.Parameter):
+            self.log_alpha = torch.nn.Parameter(log_alpha)
+        else:
+            self.register_buffer("log_alpha", log_alpha)
 
     def _per_member(self, coef: Tensor, like: Tensor) -> Tensor:
         """A coefficient (α, β, log α, log β) shaped to multiply ``like``: a scalar for a single

@@ -22,9 +22,7 @@ import torch
 from tensordict import TensorDictBase
 from torch import Tensor
 
-__all__ = ["ALPHA_TUNINGS", "meta_alpha_gradient"]
-
-ALPHA_TUNINGS = ("target_entropy", "meta")
+__all__ = ["meta_alpha_gradient"]
 
 
 def meta_alpha_gradient(loss_module, tensordict: TensorDictBase, loss_actor: Tensor, log_prob: Tensor) -> Tensor:

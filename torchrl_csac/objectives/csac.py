@@ -23,7 +23,7 @@ from torchrl_csac.objectives._checks import (
 )
 from torchrl_csac.objectives._fast_paths import actor_pass, critic_pass
 from torchrl_csac.objectives._members import MemberReductions
-from torchrl_csac.objectives._meta_alpha import ALPHA_TUNINGS, meta_alpha_gradient
+from torchrl_csac.objectives._meta_alpha import meta_alpha_gradient
 from torchrl_csac.objectives.kl import rsample_with_kl
 
 __all__ = ["CSACLoss"]
@@ -201,35 +201,18 @@ class CSACLoss(MemberReductions, SACLoss):
         **kwargs,
     ) -> None:
         _check_arguments(beta=beta, target_kl=target_kl, prior_update=prior_update, prior_tau=prior_tau,
-                         prior_period=prior_period, kl_estimator=kl_estimator, value_network=value_network)
+                         prior_period=prior_period, kl_estimator=kl_estimator, value_network=value_network,
+                         kl_prior_grad=kl_prior_grad, compute_kl=compute_kl, alpha_tuning=alpha_tuning,
+                         meta_lr=meta_lr, fixed_alpha=kwargs.get("fixed_alpha", False))
         weighs_kl = beta > 0 or target_kl is not None
-        if compute_kl is False and weighs_kl:
-            raise ValueError(
-                f"compute_kl=False needs beta=0 and target_kl=None, got beta={beta}, target_kl={target_kl}"
-            )
         computes_kl = _check_policy(actor_network, kwargs.get("action_spec"), kl_estimator, weighs_kl=weighs_kl)
-        computes_kl = computes_kl and compute_kl is not False
         _check_members(num_members, kwargs)
         super().__init__(actor_network, qvalue_network, **kwargs)
         _check_loss_function(self.loss_function)
-        self.num_members = num_members
-        if num_members is not None:  # one temperature per member
-            log_alpha = self.log_alpha.detach().expand(num_members).clone()
-            if isinstance(self.log_alpha, torch.nn.Parameter):
-                self.log_alpha = torch.nn.Parameter(log_alpha)
-            else:
-                self.register_buffer("log_alpha", log_alpha)
-        self._computes_kl = computes_kl
+        self._init_members(num_members)
+        self._computes_kl = computes_kl and compute_kl is not False
         self._actor_pass = actor_pass(self.actor_network)
-        if not kl_prior_grad and kl_estimator != "sample":
-            raise ValueError("kl_prior_grad=False needs kl_estimator='sample': the exact KL has no sample to detach")
         self.kl_estimator, self.kl_prior_grad = kl_estimator, bool(kl_prior_grad)
-        if alpha_tuning not in ALPHA_TUNINGS:
-            raise ValueError(f"alpha_tuning must be one of {ALPHA_TUNINGS}, got {alpha_tuning!r}.")
-        if not meta_lr > 0:
-            raise ValueError(f"meta_lr must be > 0, got {meta_lr}.")
-        if alpha_tuning == "meta" and self.fixed_alpha:
-            raise ValueError("alpha_tuning='meta' tunes alpha: it needs fixed_alpha=False.")
         self.alpha_tuning, self.meta_lr = alpha_tuning, float(meta_lr)
         self._init_prior(beta, target_kl, prior_update, prior_tau, prior_period)
 

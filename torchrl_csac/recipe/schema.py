@@ -23,8 +23,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from torchrl_csac.objectives._checks import KL_ESTIMATORS, LOSS_FUNCTIONS, PRIOR_UPDATES
-from torchrl_csac.objectives._meta_alpha import ALPHA_TUNINGS
+from torchrl_csac.objectives._checks import ALPHA_TUNINGS, KL_ESTIMATORS, LOSS_FUNCTIONS, PRIOR_UPDATES
 from torchrl_csac.objectives.csac import CSACLoss
 from torchrl_csac.recipe.collectors import COLLECTORS
 from torchrl_csac.recipe.loggers import LOGGERS
