@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import torch
 import torch.distributions as D
-from tensordict import TensorDict, TensorDictBase, TensorDictParams, is_tensor_collection
+from tensordict import TensorDictBase, TensorDictParams
 from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModule, dispatch
 from torch import Tensor
 from torchrl.objectives.sac import SACLoss, compute_rsample_log_prob
@@ -24,6 +24,7 @@ from torchrl_csac.objectives._checks import (
 from torchrl_csac.objectives._fast_paths import actor_pass, critic_pass
 from torchrl_csac.objectives._members import MemberReductions
 from torchrl_csac.objectives._meta_alpha import meta_alpha_gradient
+from torchrl_csac.objectives._outputs import fill_kept, loss_output
 from torchrl_csac.objectives.kl import rsample_with_kl
 
 __all__ = ["CSACLoss"]
@@ -331,7 +332,7 @@ class CSACLoss(MemberReductions, SACLoss):
             kept = ~next_td.get(self.tensor_keys.done).squeeze(-1) if self.skip_done_states else None
             drawn = self._sample_with_kl(next_td if kept is None else next_td[kept], next_prior)
             # SACLoss's skipped states: a zero action, log-prob (and KL) in the target.
-            next_action, next_log_prob, next_kl = drawn if kept is None else (_fill(v, kept) for v in drawn)
+            next_action, next_log_prob, next_kl = drawn if kept is None else (fill_kept(v, kept) for v in drawn)
             next_q = self._q_values(next_td, self.target_qvalue_network_params, next_action)
             # log-prob and KL are per state; the critics' output keeps a trailing value dim.
             trailing = (1,) * (next_q.ndim - 1 - next_log_prob.ndim)
@@ -373,39 +374,4 @@ class CSACLoss(MemberReductions, SACLoss):
         _check_action_shape(tensordict, name, self.tensor_keys.action, spec)
 
     def _output(self, tensordict, loss_qvalue, td_error, loss_actor, actor_metadata) -> TensorDictBase:
-        """SACLoss's output (α's loss from the actor's log-prob, the TD error written for
-        prioritized replay), plus β's loss and the KL and β metrics."""
-        log_prob, kl = actor_metadata["log_prob"], actor_metadata["kl"]
-        weights = self._maybe_get_priority_weight(tensordict)
-        if "meta_alpha_grad" in actor_metadata:  # Meta-SAC: d loss_alpha / d log α = α dL_meta/dα
-            loss_alpha = (self.log_alpha.exp() * actor_metadata["meta_alpha_grad"]).sum()
-        else:
-            loss_alpha = self._reduce_loss(self._alpha_loss(log_prob), tensordict=tensordict, weights=weights)
-        tensordict.set(self.tensor_keys.priority, td_error)
-        out = {"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha}
-        if self.adaptive_beta:
-            out["loss_beta"], _ = self.beta_loss(kl, tensordict)
-        metrics = {"alpha": self._alpha, "entropy": -self._member_mean(log_prob), "beta": self._beta}
-        if self._computes_kl:
-            metrics["kl"] = self._member_mean(kl)
-        if self.reduction == "none":
-            td_out = TensorDict(out, batch_size=tensordict.batch_size)
-            if self.scalar_output_mode == "non_tensor":
-                for name, value in metrics.items():
-                    td_out.set_non_tensor(name, value)
-        else:
-            td_out = TensorDict({**out, **metrics}, batch_size=[])
-        self._clear_weakrefs(tensordict, td_out, "actor_network_params", "qvalue_network_params",
-                             "target_actor_network_params", "target_qvalue_network_params",
-                             "prior_actor_network_params")
-        return td_out
-
-
-def _fill(value, kept: Tensor):
-    """A value drawn on the kept rows only, put back in a batch of zeros over all rows."""
-    if is_tensor_collection(value):  # a composite action
-        full = value.apply(lambda t: t.new_zeros(kept.shape + t.shape[1:]), batch_size=kept.shape)
-    else:
-        full = value.new_zeros(kept.shape + value.shape[1:])
-    full[kept] = value
-    return full
+        return loss_output(self, tensordict, loss_qvalue, td_error, loss_actor, actor_metadata)

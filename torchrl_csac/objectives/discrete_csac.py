@@ -18,7 +18,8 @@ from torchrl_csac.objectives._checks import (
 )
 from torchrl_csac.objectives._fast_paths import TensorDictActorPass, critic_pass
 from torchrl_csac.objectives._members import MemberReductions
-from torchrl_csac.objectives.csac import CSACLoss, _fill
+from torchrl_csac.objectives._outputs import fill_kept
+from torchrl_csac.objectives.csac import CSACLoss
 from torchrl_csac.objectives.kl import categorical_kl
 
 __all__ = ["DiscreteCSACLoss"]
@@ -177,7 +178,7 @@ class DiscreteCSACLoss(DiscreteSACLoss):
             next_value = (probs * (min_q - self._alpha * log_probs)).sum(-1).unsqueeze(-1)
             next_value = next_value - self._beta * kl.unsqueeze(-1)
             if kept is not None:  # DiscreteSACLoss's zero value at the skipped states
-                next_value = _fill(next_value, kept)
+                next_value = fill_kept(next_value, kept)
             tensordict.set(("next", self.value_estimator.tensor_keys.value), next_value)
             return self.value_estimator.value_estimate(tensordict).squeeze(-1)
 
