@@ -587,7 +587,7 @@ def load_run(path: str | Path, *, device: str = "cpu"):
     path = resolve_checkpoint_path(path)
     cfg = validate(OmegaConf.create(Checkpoint.read_component(path, "config")))
     members = cfg["population"]  # a population's loss holds every member (ensemble networks)
-    env = make_env(cfg["env"], num_envs=members) if members > 1 else make_env(cfg["env"])
+    env = make_env(cfg["env"], num_envs=members)
     try:
         actor, qvalue, _ = make_actor_critic(
             cfg["network"], env, stochastic=cfg["loss"]["name"] != "td3", device=device, members=members

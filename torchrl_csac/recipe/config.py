@@ -136,10 +136,11 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
     builder = env.get("builder", "gym") if isinstance(env, Mapping) else "gym"
     if builder not in ENV_SCHEMAS:
         _fail("env.builder", builder, one_of(*ENV_SCHEMAS)(None))
-    schema = {**checks(RecipeConfig), **{group: checks(cls) for group, cls in GROUP_SCHEMAS.items()},
-              "loss": checks(LOSS_SCHEMAS[name]), "env": checks(ENV_SCHEMAS[builder])}
-    collector = cfg.get("collector")
-    schema["collector"] = checks(section_schema("collector", collector if isinstance(collector, Mapping) else {}))
+    # Each group's schema is the one its own values select (loss.name, env.builder, collector.type).
+    schema = dict(checks(RecipeConfig))
+    for group in (*GROUP_SCHEMAS, "loss", "env", "collector"):
+        values = cfg.get(group)
+        schema[group] = checks(section_schema(group, values if isinstance(values, Mapping) else {}))
     _check_group("", cfg, schema)
 
     # Cross-field checks.
