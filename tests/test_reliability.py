@@ -45,6 +45,7 @@ from torchrl_csac.recipe.checkpoint import (
     resumed_run_config,
     set_run_folder,
 )
+from torchrl_csac.recipe.collectors import CollectorWorkerError, _WatchedSharedMemScheme
 from torchrl_csac.recipe.config import ConfigError, validate
 from torchrl_csac.recipe.errors import StartupError
 from torchrl_csac.recipe.runs import LOCK_NAME, RunFolderInUse, RunFolderLock, refuse_earlier_checkpoints
@@ -425,6 +426,40 @@ def test_a_killed_collector_worker_stops_the_run_in_seconds_after_a_checkpoint(t
     resumed = _cli(run, f"resume={run / 'checkpoints'}", f"total_frames={state['frames'] + 200}")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert f"finished: {state['frames'] + 200} frames" in resumed.stdout
+
+
+def _waiting_scheme(check_workers):
+    """A weight-sync scheme with one update that worker 0 has not acknowledged yet."""
+    import multiprocessing
+
+    scheme = _WatchedSharedMemScheme(atomic=True)
+    scheme._pending_acks, scheme._ack_queues = {0: 1}, {0: multiprocessing.get_context("spawn").Queue()}
+    scheme.check_workers = check_workers
+    return scheme
+
+
+def test_a_worker_that_dies_while_the_learner_waits_for_its_acknowledgment_is_named_within_a_second():
+    calls = []
+
+    def check_workers():
+        calls.append(time.monotonic())
+        if len(calls) == 2:  # alive at the first check, dead at the next
+            raise CollectorWorkerError("collector=multi_async: worker 0 of 2 died (killed by SIGKILL)")
+
+    scheme = _waiting_scheme(check_workers)
+    started = time.monotonic()
+    with pytest.raises(CollectorWorkerError, match="worker 0 of 2 died"):
+        scheme._wait_for_unacknowledged_workers()
+    assert time.monotonic() - started < 5  # not TorchRL's 60 s
+    assert scheme._pending_acks == {0: 1}
+
+
+def test_the_wait_for_an_acknowledgment_returns_once_the_live_worker_answers():
+    scheme = _waiting_scheme(lambda: None)
+    scheme._ack_queues[0].put("updated")
+    scheme._wait_for_unacknowledged_workers()
+    assert scheme._pending_acks == {}
+    assert scheme.__getstate__()["check_workers"] is None  # what the workers get checks nothing
 
 
 # ---------------------------------------------------------------------------------------------

@@ -7,15 +7,16 @@ the recipe calls :func:`sync_weights`, which pushes the trained policy weights t
 collector runs its copy of the policy (a no-op copy for ``single``).
 
 A worker that dies (``kill -9``, an out-of-memory kill, a crash in its env) raises
-:class:`CollectorWorkerError` with one line naming it, at the next batch or weight push: TorchRL's
-multi-process collectors would first wait 60 s for the dead worker to acknowledge the weights,
-then raise a ``RuntimeError``. The recipe saves the learner's state on this error, so that
-``resume=`` continues the run.
+:class:`CollectorWorkerError` with one line naming it, at the next batch or weight push, within
+about a second even when it dies while the learner waits for it to acknowledge weights: TorchRL's
+multi-process collectors would first wait 60 s for the dead worker's acknowledgment. The recipe
+saves the learner's state on this error, so that ``resume=`` continues the run.
 """
 from __future__ import annotations
 
 import signal
-from collections.abc import Mapping
+import time
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from torch import nn
@@ -41,6 +42,40 @@ def _how(exitcode: int) -> str:
         except ValueError:
             return f"killed by signal {-exitcode}"
     return f"exit status {exitcode}"
+
+
+class _WatchedSharedMemScheme(SharedMemWeightSyncScheme):
+    """``SharedMemWeightSyncScheme(atomic=True)`` whose wait for the workers' acknowledgments
+    checks, every ``poll_s`` seconds, that the workers are alive (``check_workers``, set by the
+    collector), so that a worker killed while the learner waits for it is named at once instead of
+    after TorchRL's ``WEIGHT_SYNC_TIMEOUT``."""
+
+    poll_s = 0.5
+    silent_worker_s = 60.0  # TorchRL's WEIGHT_SYNC_TIMEOUT default
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.check_workers: Callable[[], None] | None = None
+
+    def __getstate__(self):
+        return {**super().__getstate__(), "check_workers": None}  # the workers' copies check nothing
+
+    def _wait_for_unacknowledged_workers(self) -> None:
+        # TorchRL's private wait (guarded: without these attributes the base wait runs as is).
+        pending, queues = getattr(self, "_pending_acks", None), getattr(self, "_ack_queues", None)
+        if self.check_workers is not None and isinstance(pending, dict) and isinstance(queues, dict):
+            stalled = getattr(self, "_stalled_workers", set())
+            waiting = [i for i in pending if i not in stalled and i in queues]
+            # A live worker that stays silent is left to TorchRL's own timeout after this one.
+            deadline, next_check = time.monotonic() + self.silent_worker_s, 0.0
+            while waiting and time.monotonic() < deadline:
+                if time.monotonic() >= next_check:
+                    self.check_workers()
+                    next_check = time.monotonic() + self.poll_s
+                waiting = [i for i in waiting if queues[i].empty()]
+                if waiting:
+                    time.sleep(0.005)
+        super()._wait_for_unacknowledged_workers()
 
 
 class _WatchedWorkers:
@@ -75,7 +110,7 @@ class _WatchedWorkers:
     def update_policy_weights_(self, *args, **kwargs):
         self.check_workers()
         result = super().update_policy_weights_(*args, **kwargs)
-        self.check_workers()  # died while the weights were pushed (after TorchRL's 60 s wait)
+        self.check_workers()  # died while the weights were pushed
         return result
 
 
@@ -144,8 +179,9 @@ def make_collector(
         extra = {"cat_results": "stack"} if kind == "multi_sync" else {}
         # Atomic shared-memory weights: workers keep their own copy and switch to the trained
         # weights only at sync_weights(), never reading a half-written optimizer step.
-        schemes = {"policy": SharedMemWeightSyncScheme(atomic=True)}
-        collector = cls(factories, policy, weight_sync_schemes=schemes, **common, **extra)
+        scheme = _WatchedSharedMemScheme(atomic=True)
+        collector = cls(factories, policy, weight_sync_schemes={"policy": scheme}, **common, **extra)
+        scheme.check_workers = collector.check_workers
     if seed is not None:
         collector.set_seed(int(seed))  # worker i gets a seed derived from this one
     return collector
