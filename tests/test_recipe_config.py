@@ -342,3 +342,8 @@ def test_auto_gamma_sets_the_horizon_to_a_fifth_of_the_episode(env, gamma):
     assert cfg["loss"]["gamma"] == pytest.approx(gamma)
     assert validate(compose(f"env={env}", f"loss={loss}", "loss.gamma=auto", "env.max_episode_steps=50"))[
         "loss"]["gamma"] == pytest.approx(0.95)  # the lower bound
+
+
+def test_every_continuous_loss_preset_takes_the_automatic_gamma():
+    for loss in ("sac", "csac", "csac_paper", "td3"):
+        assert validate(compose("env=halfcheetah", f"loss={loss}"))["loss"]["gamma"] == pytest.approx(0.995), loss
