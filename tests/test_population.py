@@ -93,7 +93,9 @@ def test_ensemble_members_are_initialised_like_nn_linear():
 # --------------------------------------------------------------------------------- the loss
 @pytest.mark.parametrize(
     "kwargs", [{"beta": 0.05}, {"beta": 0.05, "target_kl": 0.02}, {"beta": 0.0, "compute_kl": False},
-               {"beta": 0.05, "alpha_tuning": "meta"}]
+               {"beta": 0.05, "alpha_tuning": "meta"},
+               {"beta": 0.5, "fixed_alpha": True, "alpha_init": 0.2, "prior_update": "step",  # csac_paper
+                "kl_estimator": "sample", "kl_prior_grad": False}]
 )
 def test_population_member_update_is_bit_for_bit_independent_of_the_other_members(kwargs):
     torch.manual_seed(1)
@@ -215,7 +217,7 @@ def test_population_config_refuses_what_it_does_not_support_in_one_line(override
     assert str(err.value).startswith(key) and "population=3" in str(err.value) and "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("loss", ["sac", "csac", "td3"])
+@pytest.mark.parametrize("loss", ["sac", "csac", "td3", "csac_paper"])
 def test_population_run_writes_one_run_folder_per_member(tmp_path, loss):
     from torchrl_csac.recipe.results import discover_runs
 
