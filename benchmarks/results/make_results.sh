@@ -26,7 +26,7 @@ results() {
 }
 # CSAC vs SAC at 100k frames: final return = mean of the evaluations at 90k, 95k and 100k.
 # P(CSAC final > SAC final), frames to first reach 4000 (HalfCheetah) and 600 (Hopper), the published SAC curve.
-results main $R/halfcheetah_* $R/hopper_* --last-k 3 --baseline sac --reach HalfCheetah-v4=4000 \
+results old_defaults $R/halfcheetah_* $R/hopper_* --last-k 3 --baseline sac --reach HalfCheetah-v4=4000 \
   --reach Hopper-v4=600 --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # Prior schedule and beta on HalfCheetah, first 30k frames (the main seed-0 runs cut at 30k):
 # final return = mean of the evaluations at 25k and 30k.

@@ -3,8 +3,8 @@
 Reads every finished run under ``benchmarks/sample_efficiency/runs/`` (recipe runs: TensorBoard
 ``eval/return``; ``benchmarks/plain_sac.py`` runs: their ``curves.csv``), groups them by the run
 name without its ``_seedN`` suffix, and prints a markdown table with the published SAC reference
-beside them. The recipe's old defaults come from the committed main set
-(``benchmarks/results/main/curves.csv``, algorithm ``sac``), run with the same protocol.
+beside them. The recipe's old defaults come from the committed set
+(``benchmarks/results/old_defaults/curves.csv``, algorithm ``sac``), run with the same protocol.
 
     python benchmarks/sample_efficiency/make_table.py > benchmarks/sample_efficiency/results.md
 """
@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT))
 from torchrl_csac.recipe.results import EVAL_TAG, read_curves_csv, read_scalars  # noqa: E402
 
 RUNS = ROOT / "benchmarks" / "sample_efficiency" / "runs"
-MAIN = ROOT / "benchmarks" / "results" / "main" / "curves.csv"
+MAIN = ROOT / "benchmarks" / "results" / "old_defaults" / "curves.csv"
 FRAMES = (20_000, 50_000, 100_000)
 # Published SAC (SimbaV2 repository, results/baseline/sac.csv: MuJoCo v4, 10 seeds, deterministic
 # evaluation), mean ± std over seeds at the evaluation nearest to each frame count.
@@ -44,6 +44,8 @@ LABELS = {
     "sac_a001te05": "new defaults: alpha_init=0.01, target entropy -dim(A)/2 (population of 5)",
     "csac_a001te05": "CSAC at the new defaults (population of 5)",
     "sac_g0995": "new defaults with loss.gamma=0.995 (population of 5)",
+    "csac": "CSAC at the current defaults (population of 5)",
+    "sac_qlr1e-3_50k": "current defaults with optim.lr_critic=1e-3, 50k frames (population of 3)",
 }
 
 
@@ -58,7 +60,7 @@ def curves() -> dict[tuple[str, str], dict[int, tuple[np.ndarray, np.ndarray]]]:
     out: dict = defaultdict(dict)
     for run in read_curves_csv(MAIN):
         if run.algorithm == "sac" and EVAL_TAG in run.curves:
-            out[(run.env, "recipe, old defaults (main set)")][run.seed] = run.curves[EVAL_TAG]
+            out[(run.env, "recipe, old defaults (set old_defaults)")][run.seed] = run.curves[EVAL_TAG]
     for folder in sorted(RUNS.glob("*")):
         population = re.fullmatch(r"([a-z]+)_(.+)_pop(\d+)", folder.name)
         if population and (folder / "DONE").exists():  # population=K: one run folder per member
