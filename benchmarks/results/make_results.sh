@@ -24,8 +24,15 @@ results() {
   [ ${#inputs[@]} -gt 0 ] || return 0
   python recipes/results.py "${inputs[@]}" "$@" --out "$OUT/$set_name"
 }
-# CSAC vs SAC at 100k frames: final return = mean of the evaluations at 90k, 95k and 100k.
-# P(CSAC final > SAC final), frames to first reach 4000 (HalfCheetah) and 600 (Hopper), the published SAC curve.
+# CSAC vs SAC at 100k frames on the current defaults, one population=5 run per task and algorithm
+# (benchmarks/sample_efficiency/queue.txt): final return = mean of the evaluations at 90k, 95k and
+# 100k; P(CSAC final > SAC final), frames to first reach 4000 (HalfCheetah) and 1000 (Hopper), the
+# published SAC curve.
+P=benchmarks/sample_efficiency/runs
+results main $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/hopper_csac_pop5 --last-k 3 \
+  --baseline sac --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
+# The same on the old defaults (gamma 0.99, alpha from 1.0 towards -dim(A)), single runs:
+# frames to first reach 4000 (HalfCheetah) and 600 (Hopper).
 results old_defaults $R/halfcheetah_* $R/hopper_* --last-k 3 --baseline sac --reach HalfCheetah-v4=4000 \
   --reach Hopper-v4=600 --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # Prior schedule and beta on HalfCheetah, first 30k frames (the main seed-0 runs cut at 30k):
