@@ -35,7 +35,7 @@ results main $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/ho
 # frames to first reach 4000 (HalfCheetah) and 600 (Hopper).
 results old_defaults $R/halfcheetah_* $R/hopper_* --last-k 3 --baseline sac --reach HalfCheetah-v4=4000 \
   --reach Hopper-v4=600 --reference benchmarks/reference/sac_simbav2_mujoco.csv
-# Prior schedule and beta on HalfCheetah, first 30k frames (the main seed-0 runs cut at 30k):
+# Prior schedule and beta on HalfCheetah, first 30k frames (the old_defaults seed-0 runs cut at 30k):
 # final return = mean of the evaluations at 25k and 30k.
 results ablation $R/ablation_* $R/halfcheetah_*_seed0 --group-by loss.prior_update --group-by loss.beta \
   --max-frames 30000 --last-k 2
@@ -50,7 +50,7 @@ results compiled $R/compiled_* --group-by compile.enabled --last-k 3
 # Trained policies (100k frames, seeds 2-4) forked at 100k onto a fresh replay buffer, 50k frames
 # more, with friction x2.5 from the fork on and without (control): final = mean at 145k and 150k.
 results fork100k $R/fork100k_* --env-by env.shift.at_frames --last-k 2 --fork-at 100000
-# beta = 0.001 and 0.1 (compiled) against the main runs' beta = 0.01 and SAC (eager), seeds 2-4, 100k frames
+# beta = 0.001 and 0.1 (compiled) against the old_defaults runs' beta = 0.01 and SAC (eager), seeds 2-4, 100k frames
 # (beta = 0.1 on Hopper: seeds 0-4): final = mean of the evaluations at 90k, 95k and 100k.
 results beta $R/beta_* $R/halfcheetah_*_seed2 $R/halfcheetah_*_seed3 $R/halfcheetah_*_seed4 \
   $R/hopper_*_seed2 $R/hopper_*_seed3 $R/hopper_*_seed4 --group-by loss.beta --last-k 3
