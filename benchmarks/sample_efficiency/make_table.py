@@ -7,9 +7,13 @@ beside them. The recipe's old defaults come from the committed set
 (``benchmarks/results/old_defaults/curves.csv``, algorithm ``sac``), run with the same protocol.
 
     python benchmarks/sample_efficiency/make_table.py > benchmarks/sample_efficiency/results.md
+    # the same seeds in every row, at more points (a comparison of seed-matched arms):
+    python benchmarks/sample_efficiency/make_table.py --seeds 0 1 2 --frames 20000 40000 50000 \
+        > benchmarks/sample_efficiency/results_seeds0-2.md
 """
 from __future__ import annotations
 
+import argparse
 import re
 import sys
 from collections import defaultdict
@@ -24,7 +28,7 @@ from torchrl_csac.recipe.results import EVAL_TAG, read_curves_csv, read_scalars 
 
 RUNS = ROOT / "benchmarks" / "sample_efficiency" / "runs"
 MAIN = ROOT / "benchmarks" / "results" / "old_defaults" / "curves.csv"
-FRAMES = (20_000, 50_000, 100_000)
+FRAMES = (20_000, 50_000, 100_000)  # the published reference has these points
 # Published SAC (SimbaV2 repository, results/baseline/sac.csv: MuJoCo v4, 10 seeds, deterministic
 # evaluation), mean ± std over seeds at the evaluation nearest to each frame count.
 # Their evaluations are every 16,666 frames: the 20k column shows the one at 16,666 frames.
@@ -82,19 +86,25 @@ def curves() -> dict[tuple[str, str], dict[int, tuple[np.ndarray, np.ndarray]]]:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", help="only these seeds, in every row")
+    parser.add_argument("--frames", type=int, nargs="+", default=list(FRAMES), help="the columns")
+    args = parser.parse_args()
     rows = curves()
-    print("| task | variant | seeds | return at 20k | return at 50k | return at 100k |")
-    print("|---|---|---|---:|---:|---:|")
+    if args.seeds is not None:
+        rows = {key: {s: c for s, c in seeds.items() if s in args.seeds} for key, seeds in rows.items()}
+        rows = {key: seeds for key, seeds in rows.items() if seeds}
+    print("| task | variant | seeds | " + " | ".join(f"return at {f // 1000}k" for f in args.frames) + " |")
+    print("|---|---|---|" + "---:|" * len(args.frames))
     for task in TASKS.values():
-        published = [f"{m} ± {s}" if (m, s) != (None, None) else "–"
-                     for m, s in (PUBLISHED[task].get(f, (None, None)) for f in FRAMES)]
-        published[0] += " (16.7k)"
+        published = [f"{m} ± {s}" + (" (16.7k)" if f == 20_000 else "") if (m, s) != (None, None) else "–"
+                     for f, (m, s) in ((f, PUBLISHED[task].get(f, (None, None))) for f in args.frames)]
         print(f"| {task} | published SAC (10 seeds) | 0-9 | {' | '.join(published)} |")
         for (t, variant), seeds in sorted(rows.items()):
             if t != task:
                 continue
             cells = []
-            for frames in FRAMES:
+            for frames in args.frames:
                 vals = [v for v in (value_at(*seeds[s], frames) for s in sorted(seeds)) if v is not None]
                 spread = f" ± {np.std(vals, ddof=1):.0f}" if len(vals) > 1 else ""
                 cells.append(f"{np.mean(vals):.0f}{spread} (n={len(vals)})" if vals else "–")
