@@ -1,7 +1,7 @@
 """Train CSAC (or the SAC / TD3 baselines) with TorchRL: ``python recipes/train.py``.
 
-Defaults: CSAC on HalfCheetah-v4, 2x256 MLPs, Adam 3e-4, batch 256, gamma 0.995, 1e6 replay,
-one update per env step after 5000 random frames. Everything is a Hydra override, e.g.
+Defaults: CSAC on HalfCheetah-v4, 2x256 MLPs, Adam 3e-4 (critics 1e-3), batch 256, gamma 0.995,
+1e6 replay, one update per env step after 5000 random frames. Everything is a Hydra override, e.g.
 
     python recipes/train.py loss=sac env=hopper seed=1
     python recipes/train.py env=pendulum total_frames=20000 collector.init_random_frames=1000

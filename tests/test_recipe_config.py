@@ -23,13 +23,13 @@ def test_config_has_every_section_and_the_compile_options():
 
 
 def test_defaults_are_csac_on_halfcheetah_v4_with_the_usual_sac_hyperparameters():
-    """2x256 MLPs, Adam 3e-4 for actor and critics, batch 256 from a 1e6 replay, gamma 0.995 (auto),
+    """2x256 MLPs, Adam (3e-4 for the actor), batch 256 from a 1e6 replay, gamma 0.995 (auto),
     target smoothing 0.995, one update per env step after random warm-up frames; a default run
     (1e6 frames) is long enough for ``compile.enabled=auto`` to compile its update."""
     cfg = validate(compose())
     assert (cfg["env"]["task"], cfg["env"]["version"], cfg["loss"]["name"]) == ("HalfCheetah", "v4", "csac")
     assert cfg["network"]["hidden_sizes"] == [256, 256]
-    assert cfg["optim"]["lr_actor"] == cfg["optim"]["lr_critic"] == 3e-4
+    assert cfg["optim"]["lr_actor"] == 3e-4
     assert cfg["replay_buffer"]["batch_size"] == 256 and cfg["replay_buffer"]["size"] == 1_000_000
     assert cfg["loss"]["gamma"] == 0.995 and cfg["loss"]["target_update_eps"] == 0.995
     assert cfg["collector"]["utd_ratio"] == 1.0 and cfg["collector"]["init_random_frames"] > 0
@@ -41,7 +41,8 @@ def test_sample_efficiency_defaults_are_pinned(loss):
     """The defaults of docs/sample_efficiency.md: initial temperature 0.01, auto-tuned towards
     -dim(A)/2 (SACLoss's own: 1.0 and -dim(A)); gamma from the episode length (0.995 for
     HalfCheetah's 1000 steps); 1000-frame collection rounds (one update per frame);
-    TorchRL's biased-softplus policy scale; 5000 random frames; 5 evaluation episodes."""
+    TorchRL's biased-softplus policy scale; 5000 random frames; 5 evaluation episodes; a critic
+    learning rate of 1e-3 (CleanRL's; the actor's and α's stay at 3e-4)."""
     cfg = validate(compose(f"loss={loss}"))
     assert cfg["loss"]["alpha_init"] == 0.01 and cfg["loss"]["fixed_alpha"] is False
     assert cfg["loss"]["target_entropy"] == "auto" and cfg["loss"]["target_entropy_per_action_dim"] == -0.5
@@ -51,6 +52,7 @@ def test_sample_efficiency_defaults_are_pinned(loss):
     assert cfg["collector"]["init_random_frames"] == 5000
     assert cfg["network"]["scale_mapping"] == "biased_softplus"
     assert cfg["eval"]["episodes"] == 5
+    assert cfg["optim"]["lr_critic"] == 1e-3 and cfg["optim"]["lr_actor"] == cfg["optim"]["lr_alpha"] == 3e-4
 
 
 @pytest.mark.parametrize("loss", ["sac", "csac"])

@@ -48,8 +48,10 @@ LABELS = {
     "sac_a001te05": "new defaults: alpha_init=0.01, target entropy -dim(A)/2 (population of 5)",
     "csac_a001te05": "CSAC at the new defaults (population of 5)",
     "sac_g0995": "new defaults with loss.gamma=0.995 (population of 5)",
-    "csac": "CSAC at the current defaults (population of 5)",
-    "sac_qlr1e-3_50k": "current defaults with optim.lr_critic=1e-3, 50k frames (population of 3)",
+    "csac": "CSAC with gamma 0.995, critics at 3e-4 (population of 5)",
+    "sac_qlr1e-3_50k": "gamma 0.995 with optim.lr_critic=1e-3, 50k frames (population of 3)",
+    "sac_qlr1e-3": "current defaults: gamma 0.995 with optim.lr_critic=1e-3 (population of 5)",
+    "csac_qlr1e-3_50k": "CSAC at the current defaults, 50k frames (population of 5)",
 }
 
 

@@ -422,7 +422,7 @@ class ReplayBufferConfig:
 @dataclass
 class OptimConfig:
     lr_actor: float = key(3.0e-4, number(0.0, lo_open=True), "actor learning rate")
-    lr_critic: float = key(3.0e-4, number(0.0, lo_open=True), "critic learning rate")
+    lr_critic: float = key(1.0e-3, number(0.0, lo_open=True), "critic learning rate")
     lr_alpha: float = key(3.0e-4, number(0.0, lo_open=True), "learning rate of log α")
     lr_beta: float = key(3.0e-4, number(0.0, lo_open=True), "learning rate of log β (only with `loss.target_kl`)")
     eps: float = key(1.0e-8, number(0.0, lo_open=True), "Adam ε")
