@@ -407,3 +407,66 @@ def test_comparison_table_and_reference_curve_through_the_command_line(five_seed
     with pytest.raises(SystemExit):
         cli.main([str(five_seeds), "--out", str(out), "--reach", "HalfCheetah-v4"])
     assert "expected ENV=RETURN" in capsys.readouterr().err
+
+
+def _flat(node: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in node.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _queue_runs(queue: Path, runs: Path, fixed: list[str]):
+    """(name, overrides, saved config) of every queue line whose run folder is committed."""
+    for line in queue.read_text().splitlines():
+        fields = line.split()
+        if not fields or fields[0].startswith("#"):
+            continue
+        if queue.parent.name == "sample_efficiency":  # `<name> recipe|plain <args>`
+            if fields[1] != "recipe":
+                continue
+            fields = [fields[0], *fields[2:]]
+        saved = runs / fields[0] / ".hydra" / "config.yaml"
+        if saved.exists():
+            yield fields[0], [*fixed, *fields[1:]], saved
+
+
+def _run_queue_pins() -> list[str]:
+    """The overrides benchmarks/results/run_queue.sh puts before each line's own."""
+    script = (ROOT / "benchmarks" / "results" / "run_queue.sh").read_text().replace("\\\n", " ")
+    call = next(line for line in script.splitlines() if "python recipes/train.py" in line)
+    return call.split("python recipes/train.py", 1)[1].split('"$@"', 1)[0].split()
+
+
+@pytest.mark.parametrize("queue", ["sample_efficiency", "results"])
+def test_every_committed_run_is_what_its_queue_line_runs_today(queue):
+    """A committed run's recorded config is what its queue line composes under the current
+    defaults: when a default changes, the lines of runs made before it must pin the old value, or
+    rerunning the queue would silently run something else. (Keys a run's config has no value for,
+    or holds as an interpolation, are left out: they came after it or follow other keys.)"""
+    import yaml
+    from omegaconf import OmegaConf
+    from recipe_helpers import compose
+
+    folder = ROOT / "benchmarks" / queue
+    fixed = ["eval.every_frames=5000", "progress_bar=false"]
+    if queue == "results":
+        fixed = [*_run_queue_pins(), *fixed]
+    checked = 0
+    for name, overrides, saved_path in _queue_runs(folder / "queue.txt", folder / "runs", fixed):
+        saved = _flat(yaml.safe_load(saved_path.read_text()))
+        now = _flat(OmegaConf.to_container(compose(*overrides), resolve=False))
+        if "loss.target_entropy_per_action_dim" not in saved and saved.get("loss.target_entropy") == "auto":
+            saved["loss.target_entropy_per_action_dim"] = -1.0  # "auto" was -dim(A) before the key existed
+        for config in (saved, now):  # null is resolved at start-up: the critic loop when eager
+            if config.get("loss.deactivate_vmap", False) is None:
+                config["loss.deactivate_vmap"] = config["compile.enabled"] is not True
+        differ = {key: (value, now.get(key)) for key, value in saved.items()
+                  if value != now.get(key) and not (isinstance(value, str) and "${" in value)
+                  and key != "hydra.run.dir"}
+        assert not differ, f"{queue}/queue.txt line {name}: recorded vs composed today {differ}"
+        checked += 1
+    assert checked >= 10

@@ -15,9 +15,10 @@ run_one() {
   [ -f "$dir/DONE" ] || [ -d "benchmarks/results/runs/$name" ] && exit 0
   grep -qs "benchmarks/results/runs/$name," benchmarks/results/*/runs.csv && exit 0
   rm -rf "$dir"
-  # The defaults these runs were made with (γ 0.99, α from 1.0 towards -dim(A), as their
-  # .hydra/config.yaml records); the recipe's have changed since.
+  # The defaults these runs were made with (γ 0.99, α from 1.0 towards -dim(A), critics at 3e-4,
+  # an eager update, as their .hydra/config.yaml records); the recipe's have changed since.
   python recipes/train.py loss.gamma=0.99 loss.alpha_init=1.0 loss.target_entropy_per_action_dim=-1.0 \
+    optim.lr_critic=3e-4 compile.enabled=false \
     "$@" eval.every_frames=5000 progress_bar=false hydra.run.dir="$dir" \
     >"$RUNS_DIR/$name.log" 2>&1 && touch "$dir/DONE"
 }
