@@ -296,7 +296,9 @@ def test_each_population_member_learns_pendulum(tmp_path):
     train_in_process(run, "env=pendulum", "loss=sac", "population=3", "total_frames=6000",
                      "collector.init_random_frames=1000", "collector.frames_per_batch=200",
                      "eval.every_frames=1000", "eval.episodes=5", "logger=csv", "progress_bar=false",
-                     "compile.enabled=false")
+                     "compile.enabled=false", "optim.lr_critic=3e-4")
+    # Critics at 3e-4: the MuJoCo default of 1e-3 left one of these three members at -1014 after
+    # 6000 Pendulum frames; this test is about the population's mechanics, not that default.
     for member in ("seed0", "seed1", "seed2"):
         final = csv_scalar(run / "members" / member, "eval/return")[-1][1]
         assert final > -600.0, (member, final)  # a random policy scores about -1200
