@@ -409,36 +409,43 @@ def test_comparison_table_and_reference_curve_through_the_command_line(five_seed
     assert "expected ENV=RETURN" in capsys.readouterr().err
 
 
-def _flat(node: dict, prefix: str = "") -> dict:
+def _dotted(node: dict, prefix: str = "") -> dict:
+    """A nested config as one level of dotted keys (``loss.gamma``)."""
     out = {}
     for key, value in node.items():
         if isinstance(value, dict):
-            out.update(_flat(value, f"{prefix}{key}."))
+            out.update(_dotted(value, f"{prefix}{key}."))
         else:
             out[f"{prefix}{key}"] = value
     return out
 
 
-def _queue_runs(queue: Path, runs: Path, fixed: list[str]):
-    """(name, overrides, saved config) of every queue line whose run folder is committed."""
-    for line in queue.read_text().splitlines():
+def _script_overrides(script: Path) -> tuple[list[str], list[str]]:
+    """The overrides a queue's run_queue.sh gives ``recipes/train.py`` before and after each
+    line's own (its run folder left out)."""
+    text = script.read_text().replace("\\\n", " ")
+    call = next(line for line in text.splitlines() if "python recipes/train.py" in line)
+    words = call.split("python recipes/train.py", 1)[1].split(">", 1)[0].split()
+    split = next(i for i, word in enumerate(words) if word in ('"$@"', "$args"))
+    return words[:split], [w for w in words[split + 1:] if not w.startswith("hydra.run.dir=")]
+
+
+def _queue_runs(folder: Path):
+    """(name, overrides, saved config) of every recipe line of ``folder``'s queue.txt whose run
+    folder is committed, with the overrides its run_queue.sh adds."""
+    before, after = _script_overrides(folder / "run_queue.sh")
+    for line in (folder / "queue.txt").read_text().splitlines():
         fields = line.split()
         if not fields or fields[0].startswith("#"):
             continue
-        if queue.parent.name == "sample_efficiency":  # `<name> recipe|plain <args>`
-            if fields[1] != "recipe":
+        name, *args = fields
+        if args and args[0] in ("recipe", "plain"):  # sample_efficiency: `<name> recipe|plain <args>`
+            if args[0] == "plain":
                 continue
-            fields = [fields[0], *fields[2:]]
-        saved = runs / fields[0] / ".hydra" / "config.yaml"
+            args = args[1:]
+        saved = folder / "runs" / name / ".hydra" / "config.yaml"
         if saved.exists():
-            yield fields[0], [*fixed, *fields[1:]], saved
-
-
-def _run_queue_pins() -> list[str]:
-    """The overrides benchmarks/results/run_queue.sh puts before each line's own."""
-    script = (ROOT / "benchmarks" / "results" / "run_queue.sh").read_text().replace("\\\n", " ")
-    call = next(line for line in script.splitlines() if "python recipes/train.py" in line)
-    return call.split("python recipes/train.py", 1)[1].split('"$@"', 1)[0].split()
+            yield name, [*before, *args, *after], saved
 
 
 @pytest.mark.parametrize("queue", ["sample_efficiency", "results"])
@@ -451,14 +458,10 @@ def test_every_committed_run_is_what_its_queue_line_runs_today(queue):
     from omegaconf import OmegaConf
     from recipe_helpers import compose
 
-    folder = ROOT / "benchmarks" / queue
-    fixed = ["eval.every_frames=5000", "progress_bar=false"]
-    if queue == "results":
-        fixed = [*_run_queue_pins(), *fixed]
     checked = 0
-    for name, overrides, saved_path in _queue_runs(folder / "queue.txt", folder / "runs", fixed):
-        saved = _flat(yaml.safe_load(saved_path.read_text()))
-        now = _flat(OmegaConf.to_container(compose(*overrides), resolve=False))
+    for name, overrides, saved_path in _queue_runs(ROOT / "benchmarks" / queue):
+        saved = _dotted(yaml.safe_load(saved_path.read_text()))
+        now = _dotted(OmegaConf.to_container(compose(*overrides), resolve=False))
         if "loss.target_entropy_per_action_dim" not in saved and saved.get("loss.target_entropy") == "auto":
             saved["loss.target_entropy_per_action_dim"] = -1.0  # "auto" was -dim(A) before the key existed
         for config in (saved, now):  # null is resolved at start-up: the critic loop when eager
