@@ -99,8 +99,11 @@ def main() -> None:
     print("| task | variant | seeds | " + " | ".join(f"return at {f // 1000}k" for f in args.frames) + " |")
     print("|---|---|---|" + "---:|" * len(args.frames))
     for task in TASKS.values():
-        published = [f"{m} ± {s}" + (" (16.7k)" if f == 20_000 else "") if (m, s) != (None, None) else "–"
-                     for f, (m, s) in ((f, PUBLISHED[task].get(f, (None, None))) for f in args.frames)]
+        published = []
+        for frames in args.frames:
+            mean, std = PUBLISHED[task].get(frames, (None, None))
+            at = " (16.7k)" if frames == 20_000 else ""  # their evaluation nearest to 20k
+            published.append("–" if mean is None else f"{mean} ± {std}{at}")
         print(f"| {task} | published SAC (10 seeds) | 0-9 | {' | '.join(published)} |")
         for (t, variant), seeds in sorted(rows.items()):
             if t != task:
