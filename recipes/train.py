@@ -37,7 +37,7 @@ from torchrl_csac.dynamics import make_frame_counter
 from torchrl_csac.recipe.checkpoint import make_checkpointer, read_run_state
 from torchrl_csac.recipe.collectors import CollectorWorkerError, make_collector, shutdown, sync_weights
 from torchrl_csac.recipe.envs import evaluate, make_env
-from torchrl_csac.recipe.errors import RecipeError, command_line, one_line_errors
+from torchrl_csac.recipe.errors import RecipeError, command_line, one_line_errors, stopped_status
 from torchrl_csac.recipe.loggers import PhaseTimer, TrainingMetrics, make_logger
 from torchrl_csac.recipe.losses import (
     apply_learning_rates,
@@ -373,6 +373,7 @@ def main(cfg: DictConfig) -> None:
         f"eval return {summary['last_eval_return']}, stopped by {summary['stopped_by']}, "
         f"checkpoint {summary['checkpoint']}"
     )
+    sys.exit(stopped_status(summary["stopped_by"]))  # non-zero after a signal: the run is not finished
 
 
 if __name__ == "__main__":

@@ -176,7 +176,7 @@ def test_command_line_run_finishes_with_its_summary_config_logs_and_checkpoint(t
 
 
 @pytest.mark.timeout(300)
-def test_sigterm_leaves_a_loadable_checkpoint(tmp_path):
+def test_sigterm_leaves_a_loadable_checkpoint_and_exits_143(tmp_path):
     run = tmp_path / "run"
     overrides = [*TINY, "total_frames=1000000", "compile.enabled=false",  # a long run, started at once
                  "checkpoint.every_frames=0", "eval.every_frames=0", "eval.episodes=0"]
@@ -195,7 +195,7 @@ def test_sigterm_leaves_a_loadable_checkpoint(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 0, err[-3000:]
+    assert proc.returncode == 128 + signal.SIGTERM, err[-3000:]  # a stop is not a finished run
     assert "stopped by SIGTERM" in out
     ckpt = resolve_checkpoint_path(run / "checkpoints")
     frames = read_run_state(ckpt)["frames"]

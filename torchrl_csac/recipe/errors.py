@@ -3,8 +3,10 @@
 Every error a user can cause or meet (a config value, a damaged checkpoint, a run folder in use
 or not writable, a dead collector worker, a NaN loss) ends the command line with one line on
 stderr and an exit status: ``2`` when the run is refused at start-up, ``1`` when it fails while
-training, ``130`` on a second SIGINT/SIGTERM. ``TORCHRL_CSAC_DEBUG=1`` prints the traceback
-above that line.
+training, ``130`` on a second SIGINT/SIGTERM. A run stopped by its first signal saves a checkpoint
+and exits with the shell's status for that signal (``130`` SIGINT, ``143`` SIGTERM), so that
+``train.py ... && next`` and job schedulers tell a stopped run from a finished one.
+``TORCHRL_CSAC_DEBUG=1`` prints the traceback above that line.
 """
 from __future__ import annotations
 
@@ -13,7 +15,8 @@ import sys
 import traceback
 from contextlib import contextmanager
 
-__all__ = ["DEBUG_ENV", "RecipeError", "StartupError", "command_line", "error_line", "one_line_errors"]
+__all__ = ["DEBUG_ENV", "RecipeError", "StartupError", "command_line", "error_line", "one_line_errors",
+           "stopped_status"]
 
 #: Environment variable: ``1`` prints the full traceback above the one-line error.
 DEBUG_ENV = "TORCHRL_CSAC_DEBUG"
@@ -53,6 +56,15 @@ def error_line(err: BaseException) -> str:
         text = f"{type(err).__name__}: {err} ({DEBUG_ENV}=1 prints the traceback)"
     lines = [line.strip() for line in text.splitlines() if line.strip()] or [type(err).__name__]
     return "error: " + " ".join(lines)
+
+
+def stopped_status(stopped_by: str) -> int:
+    """The exit status of a run that ended as ``stopped_by`` says (``"done"`` or a signal name such
+    as ``"SIGTERM"``): 0 when it finished, else 128 + the signal's number, as a shell reports a
+    process that the signal ended."""
+    import signal
+
+    return 0 if stopped_by == "done" else 128 + signal.Signals[stopped_by].value
 
 
 def exit_status(err: BaseException) -> int:
