@@ -3,6 +3,7 @@ against a single run's update, with the fraction of this CPU's matmul bound each
 
     python benchmarks/bench_population.py                 # K = 1, 2, 5, 10; eager and compiled; 1 thread
     python benchmarks/bench_population.py --threads 1 2 --members 1 5
+    python benchmarks/bench_population.py --threads 2 --members 1 2 --processes 2   # + 2 separate processes
 
 Each row builds the recipe's networks, loss, optimiser and update (``recipes/train.py``'s
 ``make_update``) for HalfCheetah-v4 (2x256 MLPs, batch 256 per member) and times the update on a
@@ -11,6 +12,10 @@ is the single run's update (TorchRL's ``SACLoss`` / our ``CSACLoss``, as ``popul
 it); ``K=n`` is ``population=n``'s. The ratio is seed-updates/s over the single run's, measured
 in the same process one after the other. The matmul bound is the FLOP count of one update
 (counted from the passes it makes, see ``_matmul_flops``) over the rate of one large matmul on the same threads.
+
+``--processes N`` adds, per loss and mode, the alternative a population replaces: N separate
+single-run processes of one thread each, updating at the same time on the same cores. Its
+seed-updates/s is the sum of the N processes' rates; compare it with ``K=N`` on N threads.
 """
 from __future__ import annotations
 
@@ -41,6 +46,19 @@ def _matmul_gflops(threads: int) -> float:
     return 2 * 1024**3 / best / 1e9
 
 
+def _recipe_config(loss_name: str, members: int, compiled: bool) -> dict:
+    """The recipe's validated config for ``env=halfcheetah loss=<loss_name> population=<members>``,
+    composed as the command line composes it (every default and interpolation resolved)."""
+    from hydra import compose, initialize_config_dir
+    from train import CONF_DIR
+
+    from torchrl_csac.recipe.config import validate
+
+    overrides = [f"loss={loss_name}", f"population={members}", "env=halfcheetah", f"compile.enabled={compiled}"]
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        return validate(compose("config", overrides=overrides))
+
+
 def _build(loss_name: str, members: int, compiled: bool):
     from tensordict import TensorDict
     from train import make_update
@@ -48,19 +66,15 @@ def _build(loss_name: str, members: int, compiled: bool):
     from torchrl_csac.recipe.envs import make_env
     from torchrl_csac.recipe.losses import compile_update, make_loss, make_optimizer, population_scale
     from torchrl_csac.recipe.models import make_actor_critic
-    from torchrl_csac.recipe.schema import LOSS_SCHEMAS, NetworkConfig, OptimConfig, auto_gamma, defaults
 
-    net_cfg, optim_cfg = defaults(NetworkConfig), defaults(OptimConfig)
-    loss_cfg = defaults(LOSS_SCHEMAS[loss_name])
-    loss_cfg["deactivate_vmap"] = not compiled
-    loss_cfg["gamma"] = auto_gamma(1000)  # what validate() resolves gamma=auto to for HalfCheetah
-    env = make_env({"task": "HalfCheetah", "version": "v4", "max_episode_steps": 1000}, num_envs=members)
+    cfg = _recipe_config(loss_name, members, compiled)
+    net_cfg, optim_cfg, loss_cfg = cfg["network"], cfg["optim"], cfg["loss"]
+    env = make_env(cfg["env"], num_envs=members)
     actor, qvalue, _ = make_actor_critic(net_cfg, env, compiled=compiled, members=members)
     loss, target_updater = make_loss(loss_cfg, actor, qvalue, env.action_spec_unbatched, members=members)
     optimizer = make_optimizer(optim_cfg, loss)
     update = make_update(loss, optimizer, target_updater, scale=population_scale(loss, members))
-    update = compile_update(update, {"enabled": compiled, "mode": None, "cudagraphs": False,
-                                     "module_guards": False}, loss)
+    update = compile_update(update, cfg["compile"], loss)
     obs, act = env.observation_spec_unbatched["observation"].shape[-1], env.action_spec_unbatched.shape[-1]
     if not env.is_closed:
         env.close()
@@ -106,6 +120,38 @@ def bench(loss_name: str, members: int, compiled: bool, *, updates: int, repeats
     return statistics.median(blocks), _matmul_flops(loss_name, members)
 
 
+def _process_worker(loss_name: str, compiled: bool, updates: int, repeats: int, barrier, results) -> None:
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    update, batch = _build(loss_name, 1, compiled)
+    for _ in range(10 if compiled else 3):
+        update(batch)
+    barrier.wait()  # every process times the same stretch of wall-clock time
+    blocks = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(updates):
+            update(batch)
+        blocks.append((time.perf_counter() - t) / updates)
+    results.put(statistics.median(blocks))
+
+
+def bench_processes(loss_name: str, processes: int, compiled: bool, *, updates: int, repeats: int) -> list[float]:
+    """Median seconds per update of each of ``processes`` single-run processes running at once."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")  # fresh interpreters, as separate runs would be
+    barrier, results = ctx.Barrier(processes), ctx.Queue()
+    workers = [ctx.Process(target=_process_worker, args=(loss_name, compiled, updates, repeats, barrier, results))
+               for _ in range(processes)]
+    for w in workers:
+        w.start()
+    seconds = [results.get() for _ in workers]
+    for w in workers:
+        w.join()
+    return seconds
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--loss", nargs="+", default=["sac", "csac"])
@@ -114,6 +160,8 @@ def main() -> None:
     parser.add_argument("--modes", nargs="+", default=["eager", "compiled"])
     parser.add_argument("--updates", type=int, default=30)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--processes", type=int, default=0,
+                        help="also time this many separate single-run processes of one thread each")
     args = parser.parse_args()
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads available; "
           f"median of {args.repeats} blocks of {args.updates} updates; batch 256 per member")
@@ -134,6 +182,14 @@ def main() -> None:
                     ratio = f"{rate / single:.2f}x" if single else "-"
                     print(f"| {loss_name} | {mode} | {threads} | {label} | {seconds * 1e3:.2f} | {rate:.0f} | "
                           f"{ratio} | {bound:.0%} |", flush=True)
+                if args.processes and threads == args.threads[-1]:
+                    per_process = bench_processes(loss_name, args.processes, mode == "compiled",
+                                                  updates=args.updates, repeats=args.repeats)
+                    rate = sum(1 / s for s in per_process)
+                    ratio = f"{rate / single:.2f}x" if single else "-"
+                    ms = statistics.median(per_process) * 1e3
+                    print(f"| {loss_name} | {mode} | 1 each | {args.processes} processes | {ms:.2f} (median) | "
+                          f"{rate:.0f} | {ratio} | - |", flush=True)
         print(f"(matmul rate on {threads} thread(s): {gflops:.0f} GFLOP/s)")
 
 
