@@ -29,7 +29,11 @@ results() {
 # 100k; P(CSAC final > SAC final), frames to first reach 4000 (HalfCheetah) and 1000 (Hopper), the
 # published SAC curve.
 P=benchmarks/sample_efficiency/runs
-results main $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/hopper_csac_pop5 --last-k 3 \
+results main $P/hc_sac_qlr1e-3_pop5 $P/hopper_sac_qlr1e-3_pop5 $P/hc_csac_qlr1e-3_pop5 $P/hopper_csac_qlr1e-3_pop5 \
+  --last-k 3 --baseline sac --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 \
+  --reference benchmarks/reference/sac_simbav2_mujoco.csv
+# The same with the critics at the previous learning rate (optim.lr_critic=3e-4).
+results critics_3e-4 $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/hopper_csac_pop5 --last-k 3 \
   --baseline sac --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # The same on the old defaults (gamma 0.99, alpha from 1.0 towards -dim(A)), single runs:
 # frames to first reach 4000 (HalfCheetah) and 600 (Hopper).
