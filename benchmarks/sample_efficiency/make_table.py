@@ -52,6 +52,9 @@ LABELS = {
     "sac_qlr1e-3_50k": "gamma 0.995 with optim.lr_critic=1e-3, 50k frames (population of 3)",
     "sac_qlr1e-3": "current defaults: gamma 0.995 with optim.lr_critic=1e-3 (population of 5)",
     "csac_qlr1e-3_50k": "CSAC at the current defaults, 50k frames (population of 5)",
+    "csac_qlr1e-3": "CSAC at the current defaults (population of 5)",
+    "td3_qlr1e-3_50k": "TD3 at the current defaults, 50k frames (population of 5)",
+    "td3_g099_qlr3e-4_50k": "TD3 with gamma 0.99 and critics at 3e-4, 50k frames (population of 5)",
 }
 
 
