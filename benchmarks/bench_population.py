@@ -109,31 +109,33 @@ def bench(loss_name: str, members: int, compiled: bool, *, updates: int, repeats
     torch.manual_seed(0)
     torch._dynamo.reset()  # every row's update shares one code object: compile each from scratch
     update, batch = _build(loss_name, members, compiled)
+    _warm_up(update, batch, compiled)
+    return _median_seconds(update, batch, updates=updates, repeats=repeats), _matmul_flops(loss_name, members)
+
+
+def _warm_up(update, batch, compiled: bool) -> None:
     for _ in range(10 if compiled else 3):  # compile, warm up
         update(batch)
+
+
+def _median_seconds(update, batch, *, updates: int, repeats: int) -> float:
+    """Median seconds per update over ``repeats`` blocks of ``updates`` updates."""
     blocks = []
     for _ in range(repeats):
         t = time.perf_counter()
         for _ in range(updates):
             update(batch)
         blocks.append((time.perf_counter() - t) / updates)
-    return statistics.median(blocks), _matmul_flops(loss_name, members)
+    return statistics.median(blocks)
 
 
 def _process_worker(loss_name: str, compiled: bool, updates: int, repeats: int, barrier, results) -> None:
     torch.set_num_threads(1)
     torch.manual_seed(0)
     update, batch = _build(loss_name, 1, compiled)
-    for _ in range(10 if compiled else 3):
-        update(batch)
+    _warm_up(update, batch, compiled)
     barrier.wait()  # every process times the same stretch of wall-clock time
-    blocks = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        for _ in range(updates):
-            update(batch)
-        blocks.append((time.perf_counter() - t) / updates)
-    results.put(statistics.median(blocks))
+    results.put(_median_seconds(update, batch, updates=updates, repeats=repeats))
 
 
 def bench_processes(loss_name: str, processes: int, compiled: bool, *, updates: int, repeats: int) -> list[float]:
