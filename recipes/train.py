@@ -373,10 +373,12 @@ def main(cfg: DictConfig) -> None:
         f"eval return {summary['last_eval_return']}, stopped by {summary['stopped_by']}, "
         f"checkpoint {summary['checkpoint']}"
     )
-    if summary["stopped_by"] != "done":  # a stopped run is not a finished one: exit 130/143
-        sys.exit(stopped_status(summary["stopped_by"]))
-    # A finished run returns normally: Hydra's sweep launchers (joblib, submitit, Ray) take a
-    # SystemExit, even with status 0, for a job that produced no result.
+    # A stopped run is not a finished one: exit 130/143. A finished run returns normally: Hydra's
+    # sweep launchers (joblib, submitit, Ray) take a SystemExit, even with status 0, for a job that
+    # produced no result.
+    status = stopped_status(summary["stopped_by"])
+    if status:
+        sys.exit(status)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ and exits with the shell's status for that signal (``130`` SIGINT, ``143`` SIGTE
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import traceback
 from contextlib import contextmanager
@@ -62,8 +63,6 @@ def stopped_status(stopped_by: str) -> int:
     """The exit status of a run that ended as ``stopped_by`` says (``"done"`` or a signal name such
     as ``"SIGTERM"``): 0 when it finished, else 128 + the signal's number, as a shell reports a
     process that the signal ended."""
-    import signal
-
     return 0 if stopped_by == "done" else 128 + signal.Signals[stopped_by].value
 
 
