@@ -19,7 +19,7 @@ compiled with the rest in the compiled rows) is timed in the same rounds: ``floo
 is timed inside the update, not alone: alone, its weights and buffers stay hot in the cache and it
 takes markedly less time than it can inside an update.
 
-    python benchmarks/bench_loss.py [--repeats 15] [--updates 50] [--no-compile] [--no-discrete]
+    python benchmarks/bench_loss.py [--repeats 15] [--updates 50] [--no-compile] [--no-discrete] [--no-continuous]
 
 The discrete pair, DiscreteCSACLoss vs TorchRL's DiscreteSACLoss, follows at CartPole sizes (4
 observations, 2 actions; a categorical actor and a critic with one value per action, 2x256 ReLU
@@ -167,9 +167,18 @@ def main():
     parser.add_argument("--updates", type=int, default=50)
     parser.add_argument("--no-compile", action="store_true")
     parser.add_argument("--no-discrete", action="store_true")
+    parser.add_argument("--no-continuous", action="store_true", help="the discrete rows only")
     args = parser.parse_args()
     print(f"torch {torch.__version__}, {platform.processor() or platform.machine()}, "
-          f"{torch.get_num_threads()} default threads; batch {BATCH}, 2x256 MLPs, HalfCheetah sizes")
+          f"{torch.get_num_threads()} default threads")
+    if not args.no_continuous:
+        continuous_rows(args)
+    if not args.no_discrete:
+        discrete_rows(args)
+
+
+def continuous_rows(args) -> None:
+    print(f"batch {BATCH}, 2x256 MLPs, HalfCheetah sizes")
     batch = make_batch()
     header = f"{'mode':11s}{'critics':>8s}{'threads':>8s}{'SAC ms':>9s}{'CSAC ms':>9s}{'CSAC/SAC':>10s}" \
              f"{'+pass ms':>10s}{'floor':>7s}{'SAC GF':>8s}{'CSAC GF':>9s}{'GF ratio':>9s}" \
@@ -215,8 +224,6 @@ def main():
           "+pass = a SAC update that also runs the prior's no-grad forward over [s; s']; "
           "floor = (SAC + pass) / SAC, CSAC/SAC if all else CSAC adds were free;\n"
           "compiled+g = compiled with Dynamo's guards on nn.Module state kept (compile.module_guards=true)")
-    if not args.no_discrete:
-        discrete_rows(args)
 
 
 D_OBS, D_ACT = 4, 2  # CartPole

@@ -265,10 +265,12 @@ class CSACLoss(MemberReductions, SACLoss):
         if not isinstance(weight, Tensor):
             prior.lerp_(actor, weight)
             return
-        # A tensor weight goes in as a list of tensors: TensorDict.lerp_ would read it back as a
-        # Python number, a host-device sync at every update on an accelerator.
+        # A tensor weight goes to the foreach lerp's 0-d tensor overload: TensorDict.lerp_ would read
+        # it back as a Python number (a host-device sync at every update on an accelerator), and a
+        # compiled update lowers a list of weights to one unfused lerp per tensor
+        # (benchmarks/bench_loss.txt, discrete compiled row).
         keys = list(prior.keys(include_nested=True, leaves_only=True))
-        torch._foreach_lerp_([prior.get(k) for k in keys], [actor.get(k) for k in keys], [weight] * len(keys))
+        torch._foreach_lerp_([prior.get(k) for k in keys], [actor.get(k) for k in keys], weight)
 
     def _advance_prior(self) -> None:
         if self.prior_update == "manual" or not torch.is_grad_enabled():
