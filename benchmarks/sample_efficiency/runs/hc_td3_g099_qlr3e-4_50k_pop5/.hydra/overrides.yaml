@@ -1,0 +1,10 @@
+- env=halfcheetah
+- loss=td3
+- population=5
+- loss.gamma=0.99
+- optim.lr_critic=3e-4
+- compile.enabled=true
+- seed=0
+- total_frames=50000
+- eval.every_frames=5000
+- progress_bar=false
