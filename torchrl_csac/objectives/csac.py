@@ -265,12 +265,13 @@ class CSACLoss(MemberReductions, SACLoss):
         if not isinstance(weight, Tensor):
             prior.lerp_(actor, weight)
             return
-        # A tensor weight goes to the foreach lerp's 0-d tensor overload: TensorDict.lerp_ would read
-        # it back as a Python number (a host-device sync at every update on an accelerator), and a
-        # compiled update lowers a list of weights to one unfused lerp per tensor
-        # (benchmarks/bench_loss.txt, discrete compiled row).
+        # A tensor weight stays a tensor: TensorDict.lerp_ would read it back as a Python number, a
+        # host-device sync at every update on an accelerator. Eager, only the foreach lerp's list
+        # overload avoids that read; compiled, the 0-d tensor overload is the one that lowers to
+        # fused kernels, the list one to an unfused lerp per tensor (benchmarks/bench_loss.txt).
         keys = list(prior.keys(include_nested=True, leaves_only=True))
-        torch._foreach_lerp_([prior.get(k) for k in keys], [actor.get(k) for k in keys], weight)
+        priors, actors = [prior.get(k) for k in keys], [actor.get(k) for k in keys]
+        torch._foreach_lerp_(priors, actors, weight if torch.compiler.is_compiling() else [weight] * len(keys))
 
     def _advance_prior(self) -> None:
         if self.prior_update == "manual" or not torch.is_grad_enabled():
