@@ -59,8 +59,6 @@ LABELS = {
     "csac_paper": "loss=csac_paper, the first author's variant (population of 5)",
     "csac_tune": "CSAC at the current defaults, tuning seeds (population of 5)",
     "csac_beta0.1_tune": "CSAC with beta = 0.1, tuning seeds (population of 5)",
-    "csac_tune_50k": "CSAC at the current defaults, tuning seeds, 50k frames (population of 5)",
-    "csac_beta0.1_tune_50k": "CSAC with beta = 0.1, tuning seeds, 50k frames (population of 5)",
 }
 
 
