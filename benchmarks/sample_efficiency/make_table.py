@@ -56,6 +56,7 @@ LABELS = {
     "td3_qlr1e-3_50k": "TD3 at the current defaults, 50k frames (population of 5)",
     "td3_g099_qlr3e-4_50k": "TD3 with gamma 0.99 and critics at 3e-4, 50k frames (population of 5)",
     "sac_alpha0.2": "SAC with a fixed alpha = 0.2 (population of 5)",
+    "sac_alpha0.7": "SAC with a fixed alpha = 0.7 (population of 5)",
     "csac_paper": "loss=csac_paper, the first author's variant (population of 5)",
     "csac_tune": "CSAC at the current defaults, tuning seeds (population of 5)",
     "csac_beta0.1_tune": "CSAC with beta = 0.1, tuning seeds (population of 5)",
