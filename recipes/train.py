@@ -36,7 +36,7 @@ from torchrl.checkpoint import StopOnSignal
 from torchrl_csac.dynamics import make_frame_counter
 from torchrl_csac.recipe.checkpoint import make_checkpointer, read_run_state
 from torchrl_csac.recipe.collectors import CollectorWorkerError, make_collector, shutdown, sync_weights
-from torchrl_csac.recipe.envs import evaluate, make_env
+from torchrl_csac.recipe.envs import make_env
 from torchrl_csac.recipe.errors import RecipeError, command_line, one_line_errors, stopped_status
 from torchrl_csac.recipe.loggers import PhaseTimer, TrainingMetrics, make_logger
 from torchrl_csac.recipe.losses import (
@@ -53,7 +53,7 @@ from torchrl_csac.recipe.population import (
     MemberReplayBuffers,
     PopulationLogger,
     PopulationMetrics,
-    evaluate_population,
+    evaluate_members,
     member_dirs,
     nonfinite_members,
     write_member_configs,
@@ -224,11 +224,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         """Each member's evaluation scalars (one dict for a single run)."""
         episodes, max_steps = cfg["eval"]["episodes"], cfg["env"]["max_episode_steps"]
         with timer("eval"):
-            if members > 1:
-                results = evaluate_population(eval_env, eval_policy, members=members, episodes=episodes,
-                                              max_steps=max_steps)
-            else:
-                results = [evaluate(eval_env, eval_policy, episodes=episodes, max_steps=max_steps)]
+            results = evaluate_members(eval_env, eval_policy, members=members, episodes=episodes, max_steps=max_steps)
         mean_return = sum(r["return"] for r in results) / len(results)
         run_state["eval_frame"], run_state["last_eval_return"] = frames, mean_return
         pbar.set_postfix(eval_return=f"{mean_return:.1f}", refresh=False)

@@ -32,12 +32,10 @@ def evaluate_checkpoint(
     and action: ``env``, ``loss``, ``seed`` (the member's training seed), ``frames``, ``action``,
     ``return`` (mean of ``episodes`` episodes), ``return_std`` and ``length``.
     """
-    import torch
-
     from torchrl_csac.recipe.checkpoint import load_run
-    from torchrl_csac.recipe.envs import evaluate, make_env
+    from torchrl_csac.recipe.envs import env_id, make_env
     from torchrl_csac.recipe.models import evaluation_policy
-    from torchrl_csac.recipe.population import evaluate_population
+    from torchrl_csac.recipe.population import evaluate_members
 
     for action in actions:
         if action not in ACTIONS:
@@ -55,18 +53,13 @@ def evaluate_checkpoint(
         policy = evaluation_policy(loss.actor_network, action)
         env = make_env(cfg["env"], num_envs=members, seed=seed)
         try:
-            with torch.no_grad():
-                if members > 1:
-                    results = evaluate_population(env, policy, members=members, episodes=episodes,
-                                                  max_steps=max_steps)
-                else:
-                    results = [evaluate(env, policy, episodes=episodes, max_steps=max_steps)]
+            results = evaluate_members(env, policy, members=members, episodes=episodes, max_steps=max_steps)
         finally:
             if not env.is_closed:
                 env.close()
         for member, result in enumerate(results):
             rows.append({
-                "env": f"{cfg['env']['task']}-{cfg['env']['version']}",
+                "env": env_id(cfg["env"]),
                 "loss": cfg["loss"]["name"],
                 "seed": int(cfg["seed"]) + member,
                 "frames": frames,
@@ -78,15 +71,15 @@ def evaluate_checkpoint(
     return rows
 
 
-def paired_summary(rows: Iterable[dict[str, Any]], *, label: str = "run") -> str:
-    """A markdown table per (``label``, frames): each action's mean ± std return over members,
-    and the members' mean paired difference of each other action from ``mean``, with how many
-    members it helped."""
+def paired_summary(rows: Iterable[dict[str, Any]]) -> str:
+    """A markdown table, a line per (run, env, frames): each action's mean ± std return over
+    members, and the members' mean paired ``mode`` − ``mean`` difference, with how many members
+    scored higher with the mode."""
     import statistics
 
     table: dict[tuple, dict[str, dict[int, float]]] = {}
     for row in rows:
-        key = (row[label], row["env"], row["frames"])
+        key = (row["run"], row["env"], row["frames"])
         table.setdefault(key, {}).setdefault(row["action"], {})[row["seed"]] = row["return"]
 
     def mean_std(values: list[float]) -> str:

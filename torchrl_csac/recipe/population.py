@@ -26,6 +26,7 @@ __all__ = [
     "MemberReplayBuffers",
     "PopulationLogger",
     "PopulationMetrics",
+    "evaluate_members",
     "evaluate_population",
     "member_dirs",
     "nonfinite_members",
@@ -95,6 +96,16 @@ def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: 
         }
         for k in range(members)
     ]
+
+
+def evaluate_members(env, policy, *, members: int, episodes: int, max_steps: int) -> list[dict[str, float]]:
+    """Each member's evaluation scalars: :func:`evaluate_population` for a population, the single
+    run's :func:`~torchrl_csac.recipe.envs.evaluate` (one dict in a list) otherwise."""
+    if members > 1:
+        return evaluate_population(env, policy, members=members, episodes=episodes, max_steps=max_steps)
+    from torchrl_csac.recipe.envs import evaluate
+
+    return [evaluate(env, policy, episodes=episodes, max_steps=max_steps)]
 
 
 class PopulationMetrics:
