@@ -45,9 +45,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     change.add_argument("--fork-at", type=int, default=None, metavar="FRAMES",
                         help="the same for runs forked or resumed at a checkpoint of FRAMES frames (their "
                              "evaluation at FRAMES is the source run's, so it counts as before)")
-    p.add_argument("--baseline", metavar="ALGORITHM",
+    p.add_argument("--baseline", action="append", default=[], metavar="ALGORITHM",
                    help="add each algorithm's probability of a better final return than ALGORITHM's (rliable), "
-                        "e.g. --baseline sac")
+                        "e.g. --baseline sac (repeatable: one column each)")
     p.add_argument("--reach", action="append", default=[], metavar="ENV=RETURN",
                    help="add the frames each group's seeds took to first reach RETURN on ENV, e.g. "
                         "--reach HalfCheetah-v4=3000 (repeatable)")

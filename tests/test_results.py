@@ -409,6 +409,27 @@ def test_comparison_table_and_reference_curve_through_the_command_line(five_seed
     assert "expected ENV=RETURN" in capsys.readouterr().err
 
 
+def test_each_baseline_gets_its_own_probability_column_and_an_unknown_one_is_refused(five_seeds, tmp_path, capsys):
+    """Two --baseline flags: one P column each (an algorithm against itself is a dash); a name that
+    is no algorithm of the runs fails in one line listing the ones there are."""
+    out = tmp_path / "two"
+    cli = _load_cli()
+    assert cli.main([str(five_seeds), "--out", str(out), "--reps", "1000", "--baseline", "sac",
+                     "--baseline", "csac"]) == 0
+    table = (out / "results.md").read_text()
+    assert "| env | algorithm | P(final > sac) [95% CI] | P(final > csac) [95% CI] |" in table
+    # sac's 10, 20, 30 against csac's 1, 2, 3, 4, 100: sac wins 12 of the 15 pairs.
+    comparison = table.split("P(final > sac) [95% CI]", 1)[1]
+    sac_row = next(line for line in comparison.splitlines() if line.startswith("| HalfCheetah-v4 | sac |"))
+    assert sac_row.startswith("| HalfCheetah-v4 | sac | – | 0.80 [")
+    csac_row = next(line for line in comparison.splitlines() if line.startswith("| HalfCheetah-v4 | csac |"))
+    assert csac_row.startswith("| HalfCheetah-v4 | csac | 0.20 [") and csac_row.endswith("| – |")
+    capsys.readouterr()
+    assert cli.main([str(five_seeds), "--out", str(tmp_path / "bad"), "--reps", "100", "--baseline", "sca"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: baseline 'sca' is not an algorithm of these runs; they are: 'csac', 'sac'"]
+
+
 def _dotted(node: dict, prefix: str = "") -> dict:
     """A nested config as one level of dotted keys (``loss.gamma``)."""
     out = {}

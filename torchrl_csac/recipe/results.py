@@ -353,26 +353,30 @@ def frames_to_reach(run: Run, threshold: float, *, metric: str = EVAL_TAG) -> fl
 
 
 def comparison_table(
-    runs: Sequence[Run], summaries: Sequence[GroupSummary], *, baseline: str | None = None,
+    runs: Sequence[Run], summaries: Sequence[GroupSummary], *, baseline: str | Sequence[str] | None = None,
     reach: Mapping[str, float] | None = None, metric: str = EVAL_TAG, reps: int = 50_000, seed: int = 0,
 ) -> str:
-    """Per env and algorithm: the probability that its final return beats ``baseline``'s (with
-    its 95 % CI), and the frames its seeds took to first reach ``reach[env]`` (median over the
-    seeds that did, and how many did)."""
+    """Per env and algorithm: the probability that its final return beats each ``baseline``'s (one
+    column per baseline, with its 95 % CI), and the frames its seeds took to first reach
+    ``reach[env]`` (median over the seeds that did, and how many did)."""
+    baselines = [baseline] if isinstance(baseline, str) else list(baseline or [])
     reach = dict(reach or {})
     groups = group_runs(runs)
     finals = {(s.env, s.algorithm): s.finals for s in summaries}
-    head = ["env", "algorithm"]
-    if baseline:
-        head.append(f"P(final > {baseline}) [95% CI]")
+    algorithms = sorted({algorithm for _, algorithm in finals})
+    for name in baselines:
+        if name not in algorithms:
+            raise ValueError(f"baseline '{name}' is not an algorithm of these runs; they are: "
+                             + ", ".join(f"'{a}'" for a in algorithms))
+    head = ["env", "algorithm"] + [f"P(final > {name}) [95% CI]" for name in baselines]
     if reach:
         head.append("frames to reach (median, seeds that reached)")
     lines = ["| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
     for (env, algorithm), group in groups.items():
         row = [env, algorithm]
-        if baseline:
-            base = finals.get((env, baseline))
-            if algorithm == baseline or base is None:
+        for name in baselines:
+            base = finals.get((env, name))
+            if algorithm == name or base is None:
                 row.append("–")
             else:
                 p, lo, hi = probability_of_improvement(finals[(env, algorithm)], base, reps=reps, seed=seed)
@@ -386,9 +390,10 @@ def comparison_table(
                 row.append("–")
         lines.append("| " + " | ".join(row) + " |")
     notes = []
-    if baseline:
-        notes.append(f"P(final > {baseline}): the probability that a seed of the row's algorithm ends above a seed of "
-                     f"{baseline} (final returns as in the table above; ties count half), rliable's "
+    if baselines:
+        named = " or ".join(baselines)
+        notes.append(f"P(final > {named}): the probability that a seed of the row's algorithm ends above a seed of "
+                     "that baseline (final returns as in the table above; ties count half), rliable's "
                      "probability_of_improvement with a 95 % stratified-bootstrap CI; 0.5 is no difference.")
     if reach:
         notes.append("Frames to reach: the first evaluation at or above the return named, per seed.")
@@ -752,7 +757,7 @@ def write_results(
     write_csv: bool = True,
     change_at: float | None = None,
     evaluated_after: bool = True,
-    baseline: str | None = None,
+    baseline: str | Sequence[str] | None = None,
     reach: Mapping[str, float] | None = None,
     reference: str | Path | None = None,
 ) -> dict[str, object]:
@@ -760,8 +765,9 @@ def write_results(
     ``runs.csv`` (each run's protocol fields), both unless ``write_csv`` is false,
     ``curves_<env>.png`` / ``kl_<env>.png``, and with ``change_at`` the dip-and-recovery table
     ``recovery.md`` (:func:`shift_table`, with ``evaluated_after``) into ``out_dir``. With
-    ``baseline`` or ``reach``, ``results.md`` gains :func:`comparison_table`; with ``reference`` (a
-    CSV for :func:`read_reference_csv`), the return plots show the published curve."""
+    ``baseline`` (one name or several) or ``reach``, ``results.md`` gains :func:`comparison_table`;
+    with ``reference`` (a CSV for :func:`read_reference_csv`), the return plots show the published
+    curve."""
     runs = [r for r in runs if metric in r.curves]
     if not runs:
         raise ValueError(f"no run has '{metric}' scalars")
