@@ -379,6 +379,33 @@ def test_probability_of_improvement_counts_pairs_with_ties_as_half():
     assert R.probability_of_improvement([5.0, 6.0], [1.0, 2.0], reps=500)[:3] == (1.0, 1.0, 1.0)
 
 
+def test_bootstrap_statistics_equal_rliables_to_the_bit():
+    """The fast IQM and P(X > Y) return rliable's values exactly (ties, 1 to 10 seeds, equal sets),
+    so the CIs through rliable's bootstrap are the ones rliable's own statistics give."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    rng = np.random.default_rng(0)
+    for n in range(1, 11):
+        for m in (1, 3, 5, 10):
+            x = rng.integers(0, 6, size=(n, 1)).astype(float) * 250.0 + rng.random((n, 1)) * (n % 2)
+            y = rng.integers(0, 6, size=(m, 1)).astype(float) * 250.0
+            assert R.interquartile_mean(x) == metrics.aggregate_iqm(x)
+            assert R.improvement_probability(x, y) == metrics.probability_of_improvement(x, y)
+    same = np.array([[1.0], [2.0], [2.0]])
+    assert R.improvement_probability(same, same.copy()) == 0.5 == metrics.probability_of_improvement(same, same)
+    x, y = rng.normal(size=(5, 1)), rng.normal(size=(6, 1))
+    for ours, theirs, data in [
+        (R.interquartile_mean, metrics.aggregate_iqm, {"k": x}),
+        (R.improvement_probability, metrics.probability_of_improvement, {"k": (x, y)}),
+    ]:
+        runs = []
+        for statistic in (ours, theirs):
+            np.random.seed(3)  # rliable's StratifiedBootstrap draws from the global np.random
+            runs.append(rly.get_interval_estimates(data, lambda *a, f=statistic: np.array([f(*a)]), reps=300)[1]["k"])
+        np.testing.assert_array_equal(runs[0], runs[1])
+
+
 def test_frames_to_reach_is_the_first_evaluation_at_or_above_the_return(tmp_path):
     run = R.load_run(make_run(tmp_path / "r", returns=[0.0, 5.0, 12.0, 8.0, 15.0, 20.0]))
     assert R.frames_to_reach(run, 10.0) == 30_000

@@ -286,15 +286,40 @@ def final_returns(runs: Sequence[Run], *, metric: str = EVAL_TAG, last_k: int = 
     return np.asarray([float(np.mean(r.curves[metric][1][-last_k:])) for r in runs])
 
 
+# The bootstrap statistics below return exactly what rliable's metrics.aggregate_iqm and
+# metrics.probability_of_improvement return on one task (tests/test_results.py pins the equality),
+# without their per-call scipy overhead: the bootstrap calls them 50,000 times per estimate, and
+# rliable's versions made regenerating a result set take minutes (benchmarks/bench_results_stats.py).
+def interquartile_mean(scores: np.ndarray) -> float:
+    """The 25 % trimmed mean of all ``scores``, computed as ``scipy.stats.trim_mean(scores, 0.25,
+    axis=None)`` computes it (a partition, then the mean of the middle), so the value is the same
+    to the bit."""
+    flat = np.asarray(scores, dtype=float).ravel()
+    cut = int(0.25 * flat.size)
+    middle = np.partition(flat, (cut, flat.size - cut - 1))[cut:flat.size - cut]
+    return float(np.mean(middle))
+
+
+def improvement_probability(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y) over all pairs of one task's scores ``x`` (n × 1) and ``y`` (m × 1), ties counting
+    half: the Mann-Whitney U of ``x`` over ``y`` divided by n·m, 0.5 when the two are equal."""
+    x = np.asarray(x, dtype=float).reshape(-1)
+    y = np.asarray(y, dtype=float).reshape(-1)
+    if np.array_equal(x, y):
+        return 0.5
+    wins = np.count_nonzero(x[:, None] > y[None, :])
+    ties = np.count_nonzero(x[:, None] == y[None, :])
+    return (wins + 0.5 * ties) / (x.size * y.size)
+
+
 def iqm_with_ci(
     scores: np.ndarray, *, reps: int = 50_000, seed: int = 0, ci: float = 0.95
 ) -> tuple[float, float, float]:
     """Interquartile mean of ``scores`` (one per seed) and its stratified-bootstrap percentile CI,
-    with rliable (``get_interval_estimates`` + ``metrics.aggregate_iqm``, i.e. scipy's
-    ``trim_mean(..., 0.25)``: floor(n/4) scores cut at each end, so with < 4 seeds the IQM is the mean).
+    with rliable's ``get_interval_estimates`` and :func:`interquartile_mean` as the statistic:
+    floor(n/4) scores cut at each end, so with < 4 seeds the IQM is the mean.
     """
     from rliable import library as rly
-    from rliable import metrics
 
     scores = np.asarray(scores, dtype=float).reshape(-1, 1)  # (num_runs, num_tasks=1)
     if len(scores) < 2:
@@ -307,7 +332,7 @@ def iqm_with_ci(
     try:
         point, interval = rly.get_interval_estimates(
             {"x": scores},
-            lambda x: np.array([metrics.aggregate_iqm(x)]),
+            lambda x: np.array([interquartile_mean(x)]),
             reps=reps,
             confidence_interval_size=ci,
         )
@@ -320,14 +345,13 @@ def probability_of_improvement(
     x: np.ndarray, y: np.ndarray, *, reps: int = 50_000, seed: int = 0, ci: float = 0.95
 ) -> tuple[float, float, float]:
     """P(X > Y) of two sets of per-seed scores (ties count half), with its stratified-bootstrap
-    percentile CI: rliable's ``metrics.probability_of_improvement`` through
-    ``get_interval_estimates`` on the pair."""
+    percentile CI: rliable's ``get_interval_estimates`` on the pair, with
+    :func:`improvement_probability` as the statistic."""
     from rliable import library as rly
-    from rliable import metrics
 
     x = np.asarray(x, dtype=float).reshape(-1, 1)
     y = np.asarray(y, dtype=float).reshape(-1, 1)
-    point = float(metrics.probability_of_improvement(x, y))
+    point = float(improvement_probability(x, y))
     if len(x) < 2 or len(y) < 2:
         return point, math.nan, math.nan
     state = np.random.get_state()  # rliable draws from the global np.random (see iqm_with_ci)
@@ -335,7 +359,7 @@ def probability_of_improvement(
     try:
         _, interval = rly.get_interval_estimates(
             {"pair": (x, y)},
-            lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
+            lambda a, b: np.array([improvement_probability(a, b)]),
             reps=reps,
             confidence_interval_size=ci,
         )
