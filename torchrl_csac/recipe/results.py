@@ -415,10 +415,11 @@ def comparison_table(
         lines.append("| " + " | ".join(row) + " |")
     notes = []
     if baselines:
-        named = " or ".join(baselines)
-        notes.append(f"P(final > {named}): the probability that a seed of the row's algorithm ends above a seed of "
-                     "that baseline (final returns as in the table above; ties count half, as rliable's "
-                     "probability_of_improvement), with a 95 % stratified-bootstrap CI; 0.5 is no difference.")
+        header = " or ".join(baselines)
+        whose = baselines[0] if len(baselines) == 1 else "the column's baseline"
+        notes.append(f"P(final > {header}): the probability that a seed of the row's algorithm ends above a seed of "
+                     f"{whose} (final returns as in the table above; ties count half), rliable's "
+                     "probability_of_improvement with a 95 % stratified-bootstrap CI; 0.5 is no difference.")
     if reach:
         notes.append("Frames to reach: the first evaluation at or above the return named, per seed.")
     return "\n".join(lines) + "\n\n" + " ".join(notes) + "\n"
