@@ -2,7 +2,8 @@
 # Runs the lines of queue.txt, $JOBS at a time (one core each), into $RUNS_DIR (default
 # runs/sample_efficiency). Each line is `<name> recipe <overrides>` or `<name> plain <args>`
 # (benchmarks/plain_sac.py). The file is re-read after every run, so lines can be appended while
-# it works; a run whose folder holds DONE, or is committed under runs/ here, is skipped.
+# it works; a run committed under runs/ here with its DONE marker is skipped (a committed run
+# without it, stopped early, runs again).
 set -u
 cd "$(dirname "$0")/../.."
 RUNS_DIR=$(realpath -m "${RUNS_DIR:-runs/sample_efficiency}")
@@ -14,7 +15,7 @@ worker() {
     picked=""
     while read -r name kind args; do
       [ -z "$name" ] || [[ $name == \#* ]] && continue
-      [ -d "benchmarks/sample_efficiency/runs/$name" ] && continue
+      [ -f "benchmarks/sample_efficiency/runs/$name/DONE" ] && continue   # committed and finished
       mkdir "$RUNS_DIR/$name.claim" 2>/dev/null || continue   # atomic: one worker per run
       picked="$name"; break
     done < "$QUEUE"
