@@ -16,6 +16,7 @@ from pathlib import Path
 
 from torchrl_csac.recipe.results import (
     EVAL_TAG,
+    check_baselines,
     dedupe_runs,
     discover_runs,
     read_curves_csv,
@@ -98,6 +99,7 @@ def main(argv=None) -> int:
             runs = dedupe_runs(runs, metric=args.metric, log=log)
         if args.max_frames is not None:
             runs = truncate_runs(runs, args.max_frames)
+        check_baselines(runs, args.baseline)  # before the minutes of bootstrap, not after
         # Regenerating from one CSV into its own folder leaves that CSV as it is.
         write_csv = not (len(args.from_csv) == 1 and not args.paths and args.max_frames is None
                          and (out / "curves.csv").resolve() == Path(args.from_csv[0]).resolve())

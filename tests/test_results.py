@@ -436,9 +436,12 @@ def test_comparison_table_and_reference_curve_through_the_command_line(five_seed
     assert "expected ENV=RETURN" in capsys.readouterr().err
 
 
-def test_each_baseline_gets_its_own_probability_column_and_an_unknown_one_is_refused(five_seeds, tmp_path, capsys):
+def test_each_baseline_gets_its_own_probability_column_and_an_unknown_one_is_refused(
+    five_seeds, tmp_path, capsys, monkeypatch
+):
     """Two --baseline flags: one P column each (an algorithm against itself is a dash); a name that
-    is no algorithm of the runs fails in one line listing the ones there are."""
+    is no algorithm of the runs fails in one line listing the ones there are, before any summary
+    or bootstrap is computed."""
     out = tmp_path / "two"
     cli = _load_cli()
     assert cli.main([str(five_seeds), "--out", str(out), "--reps", "1000", "--baseline", "sac",
@@ -452,6 +455,11 @@ def test_each_baseline_gets_its_own_probability_column_and_an_unknown_one_is_ref
     csac_row = next(line for line in comparison.splitlines() if line.startswith("| HalfCheetah-v4 | csac |"))
     assert csac_row.startswith("| HalfCheetah-v4 | csac | 0.20 [") and csac_row.endswith("| – |")
     capsys.readouterr()
+
+    def no_bootstrap(*args, **kwargs):
+        raise AssertionError("summarised before the baseline was checked")
+
+    monkeypatch.setattr(R, "summarize", no_bootstrap)
     assert cli.main([str(five_seeds), "--out", str(tmp_path / "bad"), "--reps", "100", "--baseline", "sca"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["error: baseline 'sca' is not an algorithm of these runs; they are: 'csac', 'sac'"]

@@ -376,6 +376,18 @@ def frames_to_reach(run: Run, threshold: float, *, metric: str = EVAL_TAG) -> fl
     return float(steps[reached[0]]) if len(reached) else None
 
 
+def check_baselines(runs: Sequence[Run], baseline: str | Sequence[str] | None) -> list[str]:
+    """The ``baseline`` names as a list, each an algorithm label of ``runs``; else a one-line
+    ``ValueError`` listing the labels there are. Cheap, so a caller can check before any bootstrap."""
+    baselines = [baseline] if isinstance(baseline, str) else list(baseline or [])
+    algorithms = sorted({run.algorithm for run in runs})
+    for name in baselines:
+        if name not in algorithms:
+            raise ValueError(f"baseline '{name}' is not an algorithm of these runs; they are: "
+                             + ", ".join(f"'{a}'" for a in algorithms))
+    return baselines
+
+
 def comparison_table(
     runs: Sequence[Run], summaries: Sequence[GroupSummary], *, baseline: str | Sequence[str] | None = None,
     reach: Mapping[str, float] | None = None, metric: str = EVAL_TAG, reps: int = 50_000, seed: int = 0,
@@ -383,15 +395,10 @@ def comparison_table(
     """Per env and algorithm: the probability that its final return beats each ``baseline``'s (one
     column per baseline, with its 95 % CI), and the frames its seeds took to first reach
     ``reach[env]`` (median over the seeds that did, and how many did)."""
-    baselines = [baseline] if isinstance(baseline, str) else list(baseline or [])
+    baselines = check_baselines(runs, baseline)
     reach = dict(reach or {})
     groups = group_runs(runs)
     finals = {(s.env, s.algorithm): s.finals for s in summaries}
-    algorithms = sorted({algorithm for _, algorithm in finals})
-    for name in baselines:
-        if name not in algorithms:
-            raise ValueError(f"baseline '{name}' is not an algorithm of these runs; they are: "
-                             + ", ".join(f"'{a}'" for a in algorithms))
     head = ["env", "algorithm"] + [f"P(final > {name}) [95% CI]" for name in baselines]
     if reach:
         head.append("frames to reach (median, seeds that reached)")
