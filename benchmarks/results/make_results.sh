@@ -41,7 +41,7 @@ results variants $P/hc_sac_qlr1e-3_pop5 $P/hc_sac_alpha0.2_pop5 $P/hc_sac_alpha0
   --baseline "sac (fixed_alpha=False, alpha_init=0.01)" --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 \
   --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # SAC-family options on HalfCheetah: SAC and CSAC with the option against the same two without it
-# (the main set's runs), one population=5 run each, P against both arms without it. The 3-step runs
+# (the main set's runs), one population=5 run each, P against both arms without it. The 3-step
 # CSAC run stopped at 90k frames: every arm is cut at 90k.
 results n_steps $P/hc_sac_qlr1e-3_pop5 $P/hc_csac_qlr1e-3_pop5 $P/hc_sac_nstep3_pop5 $P/hc_csac_nstep3_pop5 \
   --group-by loss.n_steps --last-k 3 --baseline "sac (n_steps=1)" --baseline "csac (n_steps=1)" --max-frames 90000 \
