@@ -46,6 +46,9 @@ results variants $P/hc_sac_qlr1e-3_pop5 $P/hc_sac_alpha0.2_pop5 $P/hc_sac_alpha0
 results n_steps $P/hc_sac_qlr1e-3_pop5 $P/hc_csac_qlr1e-3_pop5 $P/hc_sac_nstep3_pop5 $P/hc_csac_nstep3_pop5 \
   --group-by loss.n_steps --last-k 3 --baseline "sac (n_steps=1)" --baseline "csac (n_steps=1)" --max-frames 90000 \
   --reach HalfCheetah-v4=4000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
+results ere $P/hc_sac_qlr1e-3_pop5 $P/hc_csac_qlr1e-3_pop5 $P/hc_sac_ere_pop5 $P/hc_csac_ere_pop5 \
+  --group-by replay_buffer.emphasize_recent --last-k 3 --baseline "sac (emphasize_recent=False)" \
+  --baseline "csac (emphasize_recent=False)" --reach HalfCheetah-v4=4000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # The same with the critics at the previous learning rate (optim.lr_critic=3e-4).
 results critics_3e-4 $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/hopper_csac_pop5 --last-k 3 \
   --baseline sac --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
