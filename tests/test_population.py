@@ -325,3 +325,28 @@ def test_population_evaluation_counts_each_members_first_episode_to_its_own_end(
     assert [r["length"] for r in result] == lengths.tolist()
     assert [r["return"] for r in result] == pytest.approx(returns.tolist(), rel=1e-5)
     assert len(set(lengths.tolist())) > 1 and lengths.max() < 1000  # each ended at its own termination
+
+
+def test_population_evaluation_reports_each_members_task_metrics_of_its_own_episode():
+    """On a robot task each member's ``success_rate`` is that of its own episodes: the success flag
+    at the step where its first episode ends, in a rollout of the batched env with the same seeds."""
+    pytest.importorskip("panda_gym", reason="needs the robots extra")
+    from tensordict.nn import TensorDictModule
+
+    from torchrl_csac.recipe.envs import make_env
+    from torchrl_csac.recipe.population import evaluate_population
+
+    env_cfg = {"builder": "pandareach", "task": "PandaReach", "version": "v3", "max_episode_steps": 20,
+               "dense": False}
+    # Towards the goal (desired minus achieved): some members succeed within 20 steps, some not.
+    policy = TensorDictModule(lambda obs: (obs[..., 9:12] - obs[..., 6:9]).clamp(-1, 1),
+                              in_keys=["observation"], out_keys=["action"])
+    result = evaluate_population(make_env(env_cfg, num_envs=4, seed=11), policy, members=4, episodes=1,
+                                 max_steps=20)
+    rollout = make_env(env_cfg, num_envs=4, seed=11).rollout(20, policy, break_when_any_done=False)
+    done = rollout["next", "done"].squeeze(-1).long()
+    first_end = ((done.cumsum(1) - done) == 0).sum(1) - 1  # index of each member's first done
+    success = rollout["next", "is_success"].squeeze(-1)[torch.arange(4), first_end].float()
+    assert [r["success_rate"] for r in result] == success.tolist()
+    assert [r["length"] for r in result] == (first_end + 1).tolist()
+    assert 0 < success.sum() < 4

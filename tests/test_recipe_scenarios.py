@@ -31,6 +31,17 @@ def test_robot_task_trains_and_logs_its_episode_metrics(tmp_path, env, module, m
     assert csv_scalar(run_dir, "eval/return")
 
 
+def test_robot_task_population_logs_each_members_task_metrics(tmp_path):
+    pytest.importorskip("panda_gym", reason="env=pandareach_dense needs the robots extra")
+    run_dir = tmp_path / "panda_pop"
+    summary = train_in_process(run_dir, "env=pandareach_dense", *SHORT, "population=2", "eval.every_frames=400",
+                               "eval.episodes=2")
+    assert summary["frames"] == 400 and summary["updates"] > 0
+    for member in ("seed0", "seed1"):
+        assert [step for step, _ in csv_scalar(run_dir / "members" / member, "eval/success_rate")] == [400]
+        assert csv_scalar(run_dir / "members" / member, "train/success_rate")
+
+
 @pytest.mark.slow  # two collector worker processes
 def test_friction_shift_reaches_every_worker_at_the_configured_frame(tmp_path):
     run_dir = tmp_path / "shift"

@@ -99,6 +99,37 @@ def test_pandareach_specs_and_success_flag(dense):
         env.close()
 
 
+def test_pandareach_observation_is_joint_state_then_achieved_then_desired_goal():
+    _needs("panda_gym")
+    env = make_pandareach_env(seed=2)
+    try:
+        obs = env.reset()["observation"].numpy()
+        raw = env.base_env._env.unwrapped._get_obs()  # the current state's dict observation
+        expected = np.concatenate([raw["observation"], raw["achieved_goal"], raw["desired_goal"]])
+        np.testing.assert_allclose(obs, expected, rtol=1e-6)
+    finally:
+        env.close()
+
+
+def _goals(seed: int, episodes: int) -> list[np.ndarray]:
+    env = make_pandareach_env(seed=seed)
+    try:
+        return [env.reset()["observation"][9:12].numpy().copy() for _ in range(episodes)]
+    finally:
+        env.close()
+
+
+def test_pandareach_every_episode_is_reproducible_from_the_seed():
+    """panda-gym alone draws the goals of unseeded resets from a fresh generator; with the env's
+    ``SeededResets`` every episode's goal follows from the seed."""
+    _needs("panda_gym")
+    first, again, other = _goals(5, 3), _goals(5, 3), _goals(6, 3)
+    for a, b in zip(first, again):
+        np.testing.assert_array_equal(a, b)
+    assert not np.allclose(first[1], first[2])  # a new goal each episode
+    assert not any(np.allclose(a, b) for a, b in zip(first, other))
+
+
 def test_pandareach_in_a_collector_and_serial_batch():
     _needs("panda_gym")
     from torchrl.collectors import Collector

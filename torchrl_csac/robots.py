@@ -56,13 +56,14 @@ from torchrl.envs import (
     TransformedEnv,
 )
 from torchrl.envs.gym_like import BaseInfoDictReader
-from torchrl.envs.libs.gym import GymEnv, GymWrapper, set_gym_backend
+from torchrl.envs.libs.gym import GymWrapper, set_gym_backend
 
 from torchrl_csac.envs import transformed
 
 __all__ = [
     "InfoFlagReader",
     "QuietReset",
+    "SeededResets",
     "make_pandareach_env",
     "make_quadx_waypoints_env",
     "episode_metrics",
@@ -140,11 +141,33 @@ class InfoFlagReader(BaseInfoDictReader):
 # --------------------------------------------------------------------------------------------
 
 
+class SeededResets(gymnasium.Wrapper):
+    """Make every reset after a seeded one reproducible.
+
+    panda-gym samples each goal from a fresh, unseeded generator whenever ``reset`` gets no seed,
+    so only the first episode after ``reset(seed=s)`` depended on ``s``. This wrapper keeps its own
+    generator, seeded by the last seeded reset, and hands every unseeded reset a seed drawn from it.
+    Until a first seeded reset, resets are left unseeded.
+    """
+
+    def __init__(self, env: gymnasium.Env):
+        super().__init__(env)
+        self._seeds: np.random.Generator | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._seeds = np.random.default_rng(seed)
+        elif self._seeds is not None:
+            seed = int(self._seeds.integers(2**31 - 1))
+        return self.env.reset(seed=seed, options=options)
+
+
 def _panda_base(task_id: str, max_episode_steps: int, quiet: bool, device: str, gym_kwargs: dict) -> EnvBase:
     with _stdout_fd_silenced(quiet), set_gym_backend("gymnasium"):
         import panda_gym  # noqa: F401  (registers the Panda*-v3 ids)
 
-        env = GymEnv(task_id, device=device, max_episode_steps=int(max_episode_steps), **gym_kwargs)
+        gym_env = gymnasium.make(task_id, max_episode_steps=int(max_episode_steps), **gym_kwargs)
+        env = GymWrapper(SeededResets(gym_env), device=device)
     env.set_info_dict_reader(InfoFlagReader(PANDA_INFO, env.batch_size))
     return env
 
@@ -179,7 +202,7 @@ def make_pandareach_env(
     make_base = functools.partial(_panda_base, task_id, int(max_episode_steps), bool(quiet), device, dict(gym_kwargs))
     base = make_base() if num_envs == 1 else SerialEnv(int(num_envs), make_base)
     flatten = CatTensors(
-        in_keys=["observation", "achieved_goal", "desired_goal"], out_key="observation", del_keys=True
+        in_keys=["observation", "achieved_goal", "desired_goal"], out_key="observation", del_keys=True, sort=False
     )
     return transformed(base, int(max_episode_steps), flatten, seed=seed)
 

@@ -53,7 +53,6 @@ def _check_population(cfg: dict[str, Any]) -> None:
         ("checkpoint.include_replay_buffer", True, cfg["checkpoint"]["include_replay_buffer"], "false"),
         ("optim.clip_grad_norm", cfg["optim"]["clip_grad_norm"], cfg["optim"]["clip_grad_norm"] is not None,
          "null (a global norm would mix the members' gradients)"),
-        ("env.builder", cfg["env"].get("builder", "gym"), cfg["env"].get("builder", "gym") != "gym", "gym"),
         ("env.shift.at_frames", (cfg["env"].get("shift") or {}).get("at_frames"),
          (cfg["env"].get("shift") or {}).get("at_frames") is not None, "null"),
     ]

@@ -65,12 +65,17 @@ class MemberReplayBuffers:
 @torch.no_grad()
 def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: int) -> list[dict[str, float]]:
     """Each member's deterministic evaluation on its own env of the batched ``env``: the mean and
-    std return and the mean length of ``episodes`` complete episodes. The members step together;
-    one that finished early is reset and keeps stepping (its later steps are not counted) until
-    every member has finished its episode or ``max_steps`` is reached."""
+    std return and the mean length of ``episodes`` complete episodes, and the robot tasks'
+    episode metrics (:func:`~torchrl_csac.robots.episode_metrics`, e.g. ``success_rate``) of those
+    episodes. The members step together; one that finished early is reset and keeps stepping (its
+    later steps are not counted) until every member has finished its episode or ``max_steps`` is
+    reached."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+    from torchrl_csac.robots import episode_metrics, merge_episode_metrics
+
     returns, lengths = [], []
+    task: list[list[dict[str, float]]] = [[] for _ in range(members)]
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(episodes):
             ret, length = torch.zeros(members), torch.zeros(members)
@@ -81,7 +86,10 @@ def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: 
                 counted = ~finished
                 ret += td["next", "reward"].reshape(members).cpu() * counted
                 length += counted
-                finished |= td["next", "done"].reshape(members).cpu()
+                done = td["next", "done"].reshape(members).cpu()
+                for k in (done & counted).nonzero().flatten().tolist():  # a member's episode ends here
+                    task[k].append(episode_metrics(td[k : k + 1]))
+                finished |= done
                 if finished.all():
                     break
                 td = next_td
@@ -93,6 +101,7 @@ def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: 
             "return": ret[k].mean().item(),
             "return_std": ret[k].std().item() if episodes > 1 else 0.0,
             "length": length[k].mean().item(),
+            **{name: v for name, v in merge_episode_metrics(task[k]).items() if name != "episodes"},
         }
         for k in range(members)
     ]
