@@ -3,7 +3,7 @@
 # runs/sample_efficiency). Each line is `<name> recipe <overrides>` or `<name> plain <args>`
 # (benchmarks/plain_sac.py). The file is re-read after every run, so lines can be appended while
 # it works; a run committed under runs/ here with its DONE marker is skipped (a committed run
-# without it, stopped early, runs again).
+# without it, stopped early, runs again). A line's own eval.every_frames overrides the 5000 default.
 set -u
 cd "$(dirname "$0")/../.."
 RUNS_DIR=$(realpath -m "${RUNS_DIR:-runs/sample_efficiency}")
@@ -27,7 +27,7 @@ worker() {
     if [ "$kind" = plain ]; then
       python benchmarks/plain_sac.py $args --out "$dir" >"$RUNS_DIR/$picked.log" 2>&1 && touch "$dir/DONE"
     else
-      python recipes/train.py $args eval.every_frames=5000 progress_bar=false hydra.run.dir="$dir" \
+      python recipes/train.py eval.every_frames=5000 $args progress_bar=false hydra.run.dir="$dir" \
         >"$RUNS_DIR/$picked.log" 2>&1 && touch "$dir/DONE"
     fi
   done
