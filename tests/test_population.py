@@ -350,3 +350,44 @@ def test_population_evaluation_reports_each_members_task_metrics_of_its_own_epis
     assert [r["success_rate"] for r in result] == success.tolist()
     assert [r["length"] for r in result] == (first_end + 1).tolist()
     assert 0 < success.sum() < 4
+
+
+def test_member_replay_buffers_dump_and_load_each_members_own_data(tmp_path):
+    from tensordict import TensorDict
+
+    from torchrl_csac.recipe.config import validate
+    from torchrl_csac.recipe.population import MemberReplayBuffers
+
+    rb_cfg = validate(compose("population=3", "replay_buffer.size=50", "replay_buffer.batch_size=4"))["replay_buffer"]
+    make = lambda members: MemberReplayBuffers(rb_cfg, members, run_dir=tmp_path)  # noqa: E731
+    saved = make(3)
+    batch = TensorDict({"x": torch.arange(3 * 7, dtype=torch.float32).reshape(3, 7, 1)}, [3, 7])
+    saved.extend(batch)
+    saved.dump(tmp_path / "rb")
+    restored = make(3)
+    restored.load(tmp_path / "rb")
+    assert len(restored) == 7
+    for k in range(3):
+        torch.testing.assert_close(restored.buffers[k][:]["x"], batch[k]["x"])
+    assert restored.sample().shape == (3, 4)
+    with pytest.raises(ValueError, match="holds 3 member replay buffers; this population has 2"):
+        make(2).load(tmp_path / "rb")
+
+
+@pytest.mark.timeout(300)
+def test_population_resume_restores_every_members_replay_buffer_when_saved(tmp_path):
+    from recipe_helpers import run_train
+
+    from torchrl_csac.recipe.checkpoint import resolve_checkpoint_path
+    from torchrl_csac.recipe.config import validate
+    from torchrl_csac.recipe.population import MemberReplayBuffers
+
+    first = tmp_path / "first"
+    overrides = (*TINY, "population=2", "checkpoint.include_replay_buffer=true")
+    train_in_process(first, *overrides, "eval=none")
+    proc = run_train(tmp_path / "second", f"resume={first / 'checkpoints'}", "total_frames=500")
+    assert "finished: 500 frames" in proc.stdout, proc.stdout
+    (component,) = resolve_checkpoint_path(first / "checkpoints").glob("components/*-replay_buffer")
+    buffers = MemberReplayBuffers(validate(compose(*overrides))["replay_buffer"], 2, run_dir=tmp_path)
+    buffers.load(component)
+    assert [len(b) for b in buffers.buffers] == [500, 500]  # 400 restored + 100 collected after the resume

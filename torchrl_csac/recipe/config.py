@@ -50,7 +50,6 @@ def _check_population(cfg: dict[str, Any]) -> None:
          "1 (a population runs one env per member)"),
         ("replay_buffer.prioritized", True, rb["prioritized"], "false"),
         ("replay_buffer.storage", rb["storage"], rb["storage"] != "lazy_tensor", "lazy_tensor"),
-        ("checkpoint.include_replay_buffer", True, cfg["checkpoint"]["include_replay_buffer"], "false"),
         ("optim.clip_grad_norm", cfg["optim"]["clip_grad_norm"], cfg["optim"]["clip_grad_norm"] is not None,
          "null (a global norm would mix the members' gradients)"),
         ("env.shift.at_frames", (cfg["env"].get("shift") or {}).get("at_frames"),

@@ -61,6 +61,22 @@ class MemberReplayBuffers:
     def __len__(self) -> int:
         return min(len(buffer) for buffer in self.buffers)
 
+    def dump(self, path: str | Path) -> None:
+        """Save each member's buffer (TorchRL's ``ReplayBuffer.dump``: storage, sampler and writer
+        state) in ``path/member<k>``; a checkpoint with ``include_replay_buffer`` calls it."""
+        for k, buffer in enumerate(self.buffers):
+            folder = Path(path) / f"member{k}"
+            folder.mkdir(parents=True, exist_ok=True)
+            buffer.dump(folder)
+
+    def load(self, path: str | Path) -> None:
+        """Restore what :meth:`dump` saved; the saved population must have as many members."""
+        saved = len(list(Path(path).glob("member*")))
+        if saved != len(self.buffers):
+            raise ValueError(f"{path} holds {saved} member replay buffers; this population has {len(self.buffers)}")
+        for k, buffer in enumerate(self.buffers):
+            buffer.load(Path(path) / f"member{k}")
+
 
 @torch.no_grad()
 def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: int) -> list[dict[str, float]]:
