@@ -480,7 +480,8 @@ def _script_overrides(script: Path) -> tuple[list[str], list[str]]:
     """The overrides a queue's run_queue.sh gives ``recipes/train.py`` before and after each
     line's own (its run folder left out)."""
     text = script.read_text().replace("\\\n", " ")
-    call = next(line for line in text.splitlines() if "python recipes/train.py" in line)
+    call = next(line for line in text.splitlines()  # the call that starts a run from its line
+                if "python recipes/train.py" in line and ('"$@"' in line or "$args" in line))
     words = call.split("python recipes/train.py", 1)[1].split(">", 1)[0].split()
     split = next(i for i, word in enumerate(words) if word in ('"$@"', "$args"))
     return words[:split], [w for w in words[split + 1:] if not w.startswith("hydra.run.dir=")]
