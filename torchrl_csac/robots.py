@@ -68,6 +68,7 @@ __all__ = [
     "make_quadx_waypoints_env",
     "episode_metrics",
     "merge_episode_metrics",
+    "task_metrics",
     "PANDA_INFO",
     "QUADX_INFO",
     "METRICS",
@@ -373,3 +374,8 @@ def merge_episode_metrics(parts: list[Mapping[str, float]]) -> dict[str, float]:
         out[name] = sum(p[name] * p["episodes"] for p in having) / weight
     out["episodes"] = float(total)
     return out
+
+
+def task_metrics(parts: list[Mapping[str, float]]) -> dict[str, float]:
+    """:func:`merge_episode_metrics` without the episode count: the metrics as they are logged."""
+    return {name: value for name, value in merge_episode_metrics(parts).items() if name != "episodes"}

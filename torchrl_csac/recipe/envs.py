@@ -113,7 +113,7 @@ def evaluate(env: EnvBase, policy, *, episodes: int, max_steps: int) -> dict[str
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from torchrl_csac.dynamics import logged_scale
-    from torchrl_csac.robots import episode_metrics, merge_episode_metrics
+    from torchrl_csac.robots import episode_metrics, task_metrics
 
     returns, lengths, task = [], [], []
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
@@ -128,7 +128,7 @@ def evaluate(env: EnvBase, policy, *, episodes: int, max_steps: int) -> dict[str
         "return_std": ret.std().item() if episodes > 1 else 0.0,
         "length": sum(lengths) / len(lengths),
     }
-    result.update({k: v for k, v in merge_episode_metrics(task).items() if k != "episodes"})
+    result.update(task_metrics(task))
     scale = logged_scale(rollout)
     if scale is not None:
         result["friction_scale"] = scale

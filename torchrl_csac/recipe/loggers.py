@@ -148,7 +148,6 @@ class TrainingMetrics:
 
 def _task_scalars(prefix: str, parts: list) -> dict[str, float]:
     """``prefix/<metric>`` for the robot tasks' episode metrics (success, collisions, ...)."""
-    from torchrl_csac.robots import merge_episode_metrics
+    from torchrl_csac.robots import task_metrics
 
-    merged = merge_episode_metrics(parts)
-    return {f"{prefix}/{name}": value for name, value in merged.items() if name != "episodes"}
+    return {f"{prefix}/{name}": value for name, value in task_metrics(parts).items()}

@@ -88,7 +88,7 @@ def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: 
     reached."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-    from torchrl_csac.robots import episode_metrics, merge_episode_metrics
+    from torchrl_csac.robots import episode_metrics, task_metrics
 
     returns, lengths = [], []
     task: list[list[dict[str, float]]] = [[] for _ in range(members)]
@@ -117,7 +117,7 @@ def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: 
             "return": ret[k].mean().item(),
             "return_std": ret[k].std().item() if episodes > 1 else 0.0,
             "length": length[k].mean().item(),
-            **{name: v for name, v in merge_episode_metrics(task[k]).items() if name != "episodes"},
+            **task_metrics(task[k]),
         }
         for k in range(members)
     ]
