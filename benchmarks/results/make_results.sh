@@ -49,7 +49,8 @@ results n_steps $P/hc_sac_qlr1e-3_pop5 $P/hc_csac_qlr1e-3_pop5 $P/hc_sac_nstep3_
 results ere $P/hc_sac_qlr1e-3_pop5 $P/hc_csac_qlr1e-3_pop5 $P/hc_sac_ere_pop5 $P/hc_csac_ere_pop5 \
   --group-by replay_buffer.emphasize_recent --last-k 3 --baseline "sac (emphasize_recent=False)" \
   --baseline "csac (emphasize_recent=False)" --reach HalfCheetah-v4=4000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
-# Meta-SAC: both of its runs stopped at 61k frames (a Meta-SAC update costs about 1.7x): every arm is cut at 60k.
+# Meta-SAC: both of its runs stopped at 61k frames (about 11 min per 5k frames, against 6.5 for a plain run):
+# every arm is cut at 60k.
 results meta $P/hc_sac_qlr1e-3_pop5 $P/hc_csac_qlr1e-3_pop5 $P/hc_sac_meta_pop5 $P/hc_csac_meta_pop5 \
   --group-by loss.alpha_tuning --last-k 3 --baseline "sac (alpha_tuning=target_entropy)" \
   --baseline "csac (alpha_tuning=target_entropy)" --max-frames 60000 --reach HalfCheetah-v4=4000 \
