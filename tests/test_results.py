@@ -190,6 +190,21 @@ def test_final_return_table_known_values(five_seeds):
     assert "| HalfCheetah-v4 | sac | 3 | 60,000 | 20.0 ± 10.0 | 20.0 [" in table
 
 
+def test_a_success_rate_metric_is_summarised_with_two_decimals_and_named_in_the_note(tmp_path):
+    rates = {0: [0.0, 0.2, 0.6, 0.8, 0.9, 1.0], 1: [0.0, 0.1, 0.3, 0.5, 0.7, 0.8]}
+    for seed, values in rates.items():
+        make_run(tmp_path / f"s{seed}", seed=seed, returns=flat(-5), extra={"eval/success_rate": list(zip(STEPS, values))})
+    runs = R.discover_runs([tmp_path], metric="eval/success_rate")
+    (summary,) = R.summarize(runs, metric="eval/success_rate", last_k=2, reps=500)
+    np.testing.assert_allclose(summary.finals, [0.95, 0.75])
+    table = R.markdown_table([summary], last_k=2, metric="eval/success_rate")
+    assert f"| 0.85 ± {np.std([0.95, 0.75], ddof=1):.2f} | 0.85 [" in table
+    assert "Final eval/success_rate: mean of the last 2 evaluations" in table
+    # Returns keep one decimal.
+    returns = R.summarize(R.discover_runs([tmp_path]), last_k=2, reps=500)
+    assert "| -5.0 ± 0.0 |" in R.markdown_table(returns, last_k=2)
+
+
 def test_iqm_trims_a_quarter_at_each_end_and_final_return_averages_the_last_k():
     assert R.iqm_with_ci(np.arange(1, 9), reps=500)[0] == pytest.approx(4.5)  # mean(3, 4, 5, 6)
     iqm, lo, hi = R.iqm_with_ci([7.0])  # one seed: no interval

@@ -55,6 +55,17 @@ results meta $P/hc_sac_qlr1e-3_pop5 $P/hc_csac_qlr1e-3_pop5 $P/hc_sac_meta_pop5 
   --group-by loss.alpha_tuning --last-k 3 --baseline "sac (alpha_tuning=target_entropy)" \
   --baseline "csac (alpha_tuning=target_entropy)" --max-frames 60000 --reach HalfCheetah-v4=4000 \
   --reference benchmarks/reference/sac_simbav2_mujoco.csv
+# Robot tasks: PandaReach with the dense and the sparse reward, SAC (auto alpha), loss=csac_paper and
+# loss=csac, 30k frames, one population=5 run each, 10 evaluation episodes every 2k frames; final = mean
+# of the evaluations at 26k, 28k and 30k. Set robots: the success rate, frames to first reach 0.9;
+# set robots_return: the evaluation return.
+panda=()
+for reward in dense sparse; do
+  for loss in sac csac_paper csac; do panda+=("$P/panda${reward}_${loss}_pop5"); done
+done
+results robots "${panda[@]}" --env-by env.dense --metric eval/success_rate --last-k 3 --baseline sac \
+  --reach "PandaReach-v3 (dense=True)=0.9" --reach "PandaReach-v3 (dense=False)=0.9"
+results robots_return "${panda[@]}" --env-by env.dense --last-k 3 --baseline sac
 # The same with the critics at the previous learning rate (optim.lr_critic=3e-4).
 results critics_3e-4 $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/hopper_csac_pop5 --last-k 3 \
   --baseline sac --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 --reference benchmarks/reference/sac_simbav2_mujoco.csv

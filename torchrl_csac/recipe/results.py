@@ -546,11 +546,13 @@ def markdown_table(summaries: Sequence[GroupSummary], *, last_k: int = 5, metric
     if show_beta:
         head.append("mean β")
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["---:"] * (len(head) - 2)) + "|"]
+    # A rate (success rate, in [0, 1]) needs two decimals where a return needs none.
+    digits = 2 if all(abs(x) <= 1 for s in summaries for x in s.finals) else 1
     for s in summaries:
         row = [
             s.env, s.algorithm, str(s.n), _frames(s.frames),
-            f"{_num(s.mean)} ± {_num(s.std)}",
-            f"{_num(s.iqm)} [{_num(s.ci_low)}, {_num(s.ci_high)}]",
+            f"{_num(s.mean, digits)} ± {_num(s.std, digits)}",
+            f"{_num(s.iqm, digits)} [{_num(s.ci_low, digits)}, {_num(s.ci_high, digits)}]",
         ]
         if show_kl:
             row.append(_num(s.kl, 4))
@@ -558,7 +560,8 @@ def markdown_table(summaries: Sequence[GroupSummary], *, last_k: int = 5, metric
             row.append(_num(s.beta, 4))
         lines.append("| " + " | ".join(row) + " |")
     note = (
-        f"\nFinal return: mean of the last {last_k} evaluations of each seed. mean ± std across seeds "
+        f"\nFinal {'return' if metric == EVAL_TAG else metric}: mean of the last {last_k} evaluations of each "
+        "seed. mean ± std across seeds "
         "(std with ddof=1); IQM = 25 % trimmed mean across seeds with a 95 % stratified-bootstrap "
         "percentile CI (rliable). env frames: last logged step (min–max across seeds)."
     )
