@@ -193,7 +193,8 @@ def test_final_return_table_known_values(five_seeds):
 def test_a_success_rate_metric_is_summarised_with_two_decimals_and_named_in_the_note(tmp_path):
     rates = {0: [0.0, 0.2, 0.6, 0.8, 0.9, 1.0], 1: [0.0, 0.1, 0.3, 0.5, 0.7, 0.8]}
     for seed, values in rates.items():
-        make_run(tmp_path / f"s{seed}", seed=seed, returns=flat(-5), extra={"eval/success_rate": list(zip(STEPS, values))})
+        make_run(tmp_path / f"s{seed}", seed=seed, returns=flat(-5),
+                 extra={"eval/success_rate": list(zip(STEPS, values))})
     runs = R.discover_runs([tmp_path], metric="eval/success_rate")
     (summary,) = R.summarize(runs, metric="eval/success_rate", last_k=2, reps=500)
     np.testing.assert_allclose(summary.finals, [0.95, 0.75])
