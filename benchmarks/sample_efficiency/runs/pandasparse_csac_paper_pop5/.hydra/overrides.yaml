@@ -1,0 +1,10 @@
+- eval.every_frames=5000
+- env=pandareach
+- loss=csac_paper
+- population=5
+- compile.enabled=true
+- seed=0
+- total_frames=30000
+- eval.every_frames=2000
+- eval.episodes=10
+- progress_bar=false
