@@ -201,6 +201,8 @@ def test_a_success_rate_metric_is_summarised_with_two_decimals_and_named_in_the_
     table = R.markdown_table([summary], last_k=2, metric="eval/success_rate")
     assert f"| 0.85 ± {np.std([0.95, 0.75], ddof=1):.2f} | 0.85 [" in table
     assert "Final eval/success_rate: mean of the last 2 evaluations" in table
+    notes = R.comparison_table(runs, [summary], reach={"HalfCheetah-v4": 0.9}, metric="eval/success_rate", reps=500)
+    assert "at or above the eval/success_rate named" in notes
     # Returns keep one decimal.
     returns = R.summarize(R.discover_runs([tmp_path]), last_k=2, reps=500)
     assert "| -5.0 ± 0.0 |" in R.markdown_table(returns, last_k=2)

@@ -425,10 +425,11 @@ def comparison_table(
         header = " or ".join(baselines)
         whose = baselines[0] if len(baselines) == 1 else "the column's baseline"
         notes.append(f"P(final > {header}): the probability that a seed of the row's algorithm ends above a seed of "
-                     f"{whose} (final returns as in the table above; ties count half), rliable's "
+                     f"{whose} (final {_metric_name(metric, plural=True)} as in the table above; ties count half), "
+                     "rliable's "
                      "probability_of_improvement with a 95 % stratified-bootstrap CI; 0.5 is no difference.")
     if reach:
-        notes.append("Frames to reach: the first evaluation at or above the return named, per seed.")
+        notes.append(f"Frames to reach: the first evaluation at or above the {_metric_name(metric)} named, per seed.")
     return "\n".join(lines) + "\n\n" + " ".join(notes) + "\n"
 
 
@@ -525,6 +526,13 @@ def mean_curve(runs: Sequence[Run], *, metric: str = EVAL_TAG, ci: float = 0.95)
 
 
 # --------------------------------------------------------------------------------------------- outputs
+def _metric_name(metric: str, *, plural: bool = False) -> str:
+    """How the notes under a table name the summarised scalar: "return" for ``eval/return``."""
+    if metric == EVAL_TAG:
+        return "returns" if plural else "return"
+    return f"{metric} values" if plural else metric
+
+
 def _num(x: float | None, digits: int = 1) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "–"
@@ -546,7 +554,7 @@ def markdown_table(summaries: Sequence[GroupSummary], *, last_k: int = 5, metric
     if show_beta:
         head.append("mean β")
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["---:"] * (len(head) - 2)) + "|"]
-    # A rate (success rate, in [0, 1]) needs two decimals where a return needs none.
+    # A rate (success rate, in [0, 1]) needs two decimals where a return gets one.
     digits = 2 if all(abs(x) <= 1 for s in summaries for x in s.finals) else 1
     for s in summaries:
         row = [
@@ -560,7 +568,7 @@ def markdown_table(summaries: Sequence[GroupSummary], *, last_k: int = 5, metric
             row.append(_num(s.beta, 4))
         lines.append("| " + " | ".join(row) + " |")
     note = (
-        f"\nFinal {'return' if metric == EVAL_TAG else metric}: mean of the last {last_k} evaluations of each "
+        f"\nFinal {_metric_name(metric)}: mean of the last {last_k} evaluations of each "
         "seed. mean ± std across seeds "
         "(std with ddof=1); IQM = 25 % trimmed mean across seeds with a 95 % stratified-bootstrap "
         "percentile CI (rliable). env frames: last logged step (min–max across seeds)."
