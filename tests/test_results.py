@@ -203,6 +203,8 @@ def test_a_success_rate_metric_is_summarised_with_two_decimals_and_named_in_the_
     assert "Final eval/success_rate: mean of the last 2 evaluations" in table
     notes = R.comparison_table(runs, [summary], reach={"HalfCheetah-v4": 0.9}, metric="eval/success_rate", reps=500)
     assert "at or above the eval/success_rate named" in notes
+    # Seed 0 logs 0.9 at 50k: stored as float32(0.9) < 0.9, it still counts as reaching 0.9.
+    assert "| HalfCheetah-v4 | csac | 50,000 (1/2 reached 0.9) |" in notes
     # Returns keep one decimal.
     returns = R.summarize(R.discover_runs([tmp_path]), last_k=2, reps=500)
     assert "| -5.0 ± 0.0 |" in R.markdown_table(returns, last_k=2)

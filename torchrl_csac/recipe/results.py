@@ -372,7 +372,9 @@ def frames_to_reach(run: Run, threshold: float, *, metric: str = EVAL_TAG) -> fl
     """The first evaluation's env frames at which ``run``'s ``metric`` is at least ``threshold``
     (``None`` if it never is)."""
     steps, values = run.curves[metric]
-    reached = np.flatnonzero(np.asarray(values) >= threshold)
+    # Scalars are logged in float32: 9 successes in 10 episodes is float32(0.9) < 0.9, so the
+    # threshold is compared at that precision.
+    reached = np.flatnonzero(np.asarray(values) >= np.float32(threshold))
     return float(steps[reached[0]]) if len(reached) else None
 
 
