@@ -36,8 +36,11 @@ worker() {
       picked="$name"; break
     done < "$QUEUE"
     [ -z "$picked" ] && return 0
-    # Never more than $JOBS training processes on the machine, whoever started them.
-    while [ "$(pgrep -fc 'runs/sample_efficiency/')" -ge "$JOBS" ]; do sleep 20; done
+    # Never more than $JOBS training processes on the machine, whoever started them (the python
+    # processes only: a run under STOP_AT has a `timeout` parent with the same arguments).
+    while [ "$(pgrep -fc '^([^ ]*/)?python[0-9.]* (recipes/train|benchmarks/plain_sac)\.py ')" -ge "$JOBS" ]; do
+      sleep 20
+    done
     dir=$RUNS_DIR/$picked
     if [ "$kind" = recipe ] && compgen -G "$dir/checkpoints/checkpoint-*" >/dev/null; then
       # An unfinished run of an earlier sitting: continue it (its logs stay in $dir).
