@@ -66,6 +66,18 @@ done
 results robots "${panda[@]}" --env-by env.dense --metric eval/success_rate --last-k 3 --baseline sac \
   --reach "PandaReach-v3 (dense=True)=0.9" --reach "PandaReach-v3 (dense=False)=0.9"
 results robots_return "${panda[@]}" --env-by env.dense --last-k 3 --baseline sac
+# Which CSAC on Walker2d-v4 and Ant-v4: SAC (auto alpha), loss=csac_paper and loss=csac, 100k frames,
+# one population=5 run each; final = mean of the evaluations at 90k, 95k and 100k; frames to first
+# reach 500 (a return the published SAC mean passes before 100k on both); the published SAC curve.
+# An arm whose run has not finished yet is left out of the set.
+mujoco=()
+for env in walker ant; do
+  for loss in sac csac_paper csac; do
+    if [ -f "$P/${env}_${loss}_pop5/DONE" ]; then mujoco+=("$P/${env}_${loss}_pop5"); fi
+  done
+done
+results walker_ant "${mujoco[@]}" --last-k 3 --baseline sac --reach Walker2d-v4=500 --reach Ant-v4=500 \
+  --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # The same with the critics at the previous learning rate (optim.lr_critic=3e-4).
 results critics_3e-4 $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/hopper_csac_pop5 --last-k 3 \
   --baseline sac --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
