@@ -2,11 +2,13 @@
 (joblib, submitit's local executor, Ray), and runs that stop on a dead or hung Ray worker.
 
 The runs go through the command line in a subprocess (the Ray workers are processes of the run,
-killed or stopped by the tests), and are marked slow."""
+killed or stopped by the tests), and are marked slow. The benchmark queue runner's test runs a
+stand-in for the recipe (it only sleeps) and is fast."""
 from __future__ import annotations
 
 import importlib.util
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -217,3 +219,42 @@ def test_ray_worker_that_cannot_build_its_env_fails_with_the_cause():
     with pytest.raises(CollectorWorkerError, match=expected):
         make_ray_collector(collector_cfg, broken_env, nn.Linear(3, 1), total_frames=100, init_random_frames=0,
                            device="cpu")
+
+
+_FAKE_TRAIN = '''
+import sys, time
+from pathlib import Path
+run_dir = Path(next(a for a in sys.argv if a.startswith("hydra.run.dir=")).split("=", 1)[1])
+run_dir.mkdir(parents=True)
+(run_dir / "start").write_text(repr(time.time()))
+time.sleep(4)
+(run_dir / "end").write_text(repr(time.time()))
+'''
+
+
+@pytest.mark.timeout(120)
+def test_the_benchmark_queue_runs_two_lines_side_by_side_under_stop_at(tmp_path):
+    """benchmarks/sample_efficiency/run_queue.sh with JOBS=2 and STOP_AT: each run then has a
+    ``timeout`` parent with the same arguments, which the JOBS limit must not count as a second
+    training process (the second line would wait for the first to end)."""
+    script_dir = tmp_path / "tree" / "benchmarks" / "sample_efficiency"
+    script_dir.mkdir(parents=True)
+    shutil.copy(ROOT / "benchmarks" / "sample_efficiency" / "run_queue.sh", script_dir)
+    (tmp_path / "tree" / "recipes").mkdir()
+    (tmp_path / "tree" / "recipes" / "train.py").write_text(_FAKE_TRAIN)  # stands in for a training run
+    queue = tmp_path / "queue.txt"
+    queue.write_text("first recipe seed=0\nsecond recipe seed=1\n")
+    # The limit counts every training process on the machine: leave room for ones already running.
+    running = subprocess.run(["pgrep", "-fc", r"^([^ ]*/)?python[0-9.]* (recipes/train|benchmarks/plain_sac)\.py "],
+                             capture_output=True, text=True).stdout.strip() or "0"
+    runs = tmp_path / "runs" / "sample_efficiency"  # the folder name the old count matched on
+    proc = subprocess.run(
+        ["bash", str(script_dir / "run_queue.sh")], capture_output=True, text=True, timeout=100,
+        env={**os.environ, "RUNS_DIR": str(runs), "QUEUE": str(queue), "JOBS": str(int(running) + 2),
+             "STOP_AT": "10 minutes", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"},
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (runs / "first" / "DONE").exists() and (runs / "second" / "DONE").exists()
+    start = {name: float((runs / name / "start").read_text()) for name in ("first", "second")}
+    end = {name: float((runs / name / "end").read_text()) for name in ("first", "second")}
+    assert max(start.values()) < min(end.values()), "the two lines ran one after the other"
