@@ -232,6 +232,8 @@ time.sleep(4)
 '''
 
 
+@pytest.mark.skipif(shutil.which("pgrep") is None or shutil.which("timeout") is None,
+                    reason="run_queue.sh needs pgrep and timeout")
 @pytest.mark.timeout(120)
 def test_the_benchmark_queue_runs_two_lines_side_by_side_under_stop_at(tmp_path):
     """benchmarks/sample_efficiency/run_queue.sh with JOBS=2 and STOP_AT: each run then has a
