@@ -247,8 +247,8 @@ def test_the_benchmark_queue_runs_two_lines_side_by_side_under_stop_at(tmp_path)
     queue = tmp_path / "queue.txt"
     queue.write_text("first recipe seed=0\nsecond recipe seed=1\n")
     # The limit counts every training process on the machine: leave room for ones already running.
-    running = subprocess.run(["pgrep", "-fc", r"^([^ ]*/)?python[0-9.]* (recipes/train|benchmarks/plain_sac)\.py "],
-                             capture_output=True, text=True).stdout.strip() or "0"
+    running = subprocess.run(["bash", str(script_dir / "run_queue.sh"), "--count-training"],
+                             capture_output=True, text=True, check=True).stdout.strip()
     runs = tmp_path / "runs" / "sample_efficiency"  # the folder name the old count matched on
     proc = subprocess.run(
         ["bash", str(script_dir / "run_queue.sh")], capture_output=True, text=True, timeout=100,

@@ -10,8 +10,14 @@
 # unfinished recipe run of $RUNS_DIR from its newest checkpoint (`resume=`), and releases the
 # claims of runs no process runs any more. Give such lines checkpoint.include_replay_buffer=true,
 # so the resumed run samples from the data it had.
+#
+# `run_queue.sh --count-training` prints how many training processes run on the machine now.
 set -u
 cd "$(dirname "$0")/../.."
+# Training processes on the machine, whoever started them (the python processes only: a run under
+# STOP_AT has a `timeout` parent with the same arguments).
+training_processes() { pgrep -fc '^([^ ]*/)?python[0-9.]* (recipes/train|benchmarks/plain_sac)\.py '; }
+if [ "${1:-}" = --count-training ]; then training_processes; exit 0; fi
 RUNS_DIR=$(realpath -m "${RUNS_DIR:-runs/sample_efficiency}")
 QUEUE=$(realpath "${QUEUE:-benchmarks/sample_efficiency/queue.txt}")
 JOBS=${JOBS:-2}
@@ -36,9 +42,7 @@ worker() {
       picked="$name"; break
     done < "$QUEUE"
     [ -z "$picked" ] && return 0
-    # Never more than $JOBS training processes on the machine, whoever started them (the python
-    # processes only: a run under STOP_AT has a `timeout` parent with the same arguments).
-    while [ "$(pgrep -fc '^([^ ]*/)?python[0-9.]* (recipes/train|benchmarks/plain_sac)\.py ')" -ge "$JOBS" ]; do
+    while [ "$(training_processes)" -ge "$JOBS" ]; do   # never more than $JOBS on the machine
       sleep 20
     done
     dir=$RUNS_DIR/$picked
