@@ -45,7 +45,7 @@ from torchrl_csac.recipe.checkpoint import (
     resumed_run_config,
     set_run_folder,
 )
-from torchrl_csac.recipe.collectors import CollectorWorkerError, _WatchedSharedMemScheme
+from torchrl_csac.recipe.collectors import CollectorWorkerError, _WatchedSharedMemScheme, _WatchedWorkers
 from torchrl_csac.recipe.config import ConfigError, validate
 from torchrl_csac.recipe.errors import StartupError
 from torchrl_csac.recipe.runs import LOCK_NAME, RunFolderInUse, RunFolderLock, refuse_earlier_checkpoints
@@ -426,6 +426,62 @@ def test_a_killed_collector_worker_stops_the_run_naming_it_after_a_checkpoint(tm
     resumed = _cli(run, f"resume={run / 'checkpoints'}", f"total_frames={state['frames'] + 200}")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert f"finished: {state['frames'] + 200} frames" in resumed.stdout
+
+
+def _workers(*signals):
+    """Real worker processes: worker i gets ``signals[i]`` (None: left running), and is reaped."""
+    import multiprocessing
+
+    procs = [multiprocessing.get_context("fork").Process(target=time.sleep, args=(60,)) for _ in signals]
+    for proc in procs:
+        proc.start()
+    for proc, sig in zip(procs, signals):
+        if sig is not None:
+            os.kill(proc.pid, sig)
+            proc.join(10)
+    return procs
+
+
+class _FailingBatchLoop:
+    """Stands for a TorchRL multi-process collector during whose batch loop the last worker is
+    SIGKILLed, and which then raises ``error``."""
+
+    def __init__(self, procs, error):
+        self.procs, self.error = procs, error
+
+    def iterator(self):
+        os.kill(self.procs[-1].pid, signal.SIGKILL)
+        self.procs[-1].join(10)
+        raise self.error
+        yield
+
+
+class _Collector(_WatchedWorkers, _FailingBatchLoop):
+    kind = "multi_sync"
+
+
+WORKER_1_KILLED = r"^collector=multi_sync: worker 1 of 2 died \(killed by SIGKILL\)$"
+
+
+def test_the_dead_worker_is_named_by_its_own_signal_not_by_the_sigterm_torchrl_sends_the_others():
+    procs = _workers(signal.SIGTERM, signal.SIGKILL)  # TorchRL terminates the survivor of a SIGKILL
+    with pytest.raises(CollectorWorkerError, match=WORKER_1_KILLED):
+        _Collector(procs, None).check_workers()
+
+
+@pytest.mark.parametrize("error", [
+    RuntimeError("At least one process failed: worker 1 (exit code -9). Check for more infos in the log."),
+    # TorchRL closes a worker it has terminated after 0.1 s; on a loaded machine it is still exiting
+    ValueError("Cannot close a process while it is still running. You should first call join() or terminate()."),
+], ids=["dead_worker_found", "survivor_still_exiting"])
+def test_torchrls_error_after_a_worker_died_becomes_the_line_naming_that_worker(error):
+    procs = _workers(None, None)
+    try:
+        with pytest.raises(CollectorWorkerError, match=WORKER_1_KILLED):
+            next(iter(_Collector(procs, error).iterator()))
+    finally:
+        procs[0].kill()
+        procs[0].join(10)
 
 
 def _waiting_scheme(check_workers):

@@ -86,13 +86,18 @@ class _WatchedWorkers:
 
     def check_workers(self) -> None:
         procs = list(getattr(self, "procs", ()))
+        dead = []
         for i, proc in enumerate(procs):
             try:
                 alive, exitcode = proc.is_alive(), proc.exitcode
             except ValueError:  # closed by TorchRL, which stops the others when one dies
                 continue
             if not alive and exitcode is not None:
-                raise CollectorWorkerError(f"collector={self.kind}: worker {i} of {len(procs)} died ({_how(exitcode)})")
+                dead.append((i, exitcode))
+        if dead:
+            # When one worker dies, TorchRL SIGTERMs the others: name a worker that died otherwise.
+            i, exitcode = min(dead, key=lambda worker: worker[1] == -signal.SIGTERM)
+            raise CollectorWorkerError(f"collector={self.kind}: worker {i} of {len(procs)} died ({_how(exitcode)})")
 
     def iterator(self):
         batches = super().iterator()
@@ -102,7 +107,10 @@ class _WatchedWorkers:
                 batch = next(batches)
             except StopIteration:
                 return
-            except RuntimeError:  # TorchRL's "At least one process failed": name the worker
+            # TorchRL's "At least one process failed" (RuntimeError), or its close() of a worker it
+            # has just terminated and that has not exited yet (ValueError, on a loaded machine):
+            # either way a worker died, so name it.
+            except (RuntimeError, ValueError):
                 self.check_workers()
                 raise
             yield batch
