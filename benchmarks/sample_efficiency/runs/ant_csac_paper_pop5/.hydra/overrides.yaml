@@ -1,0 +1,10 @@
+- eval.every_frames=5000
+- env=ant
+- loss=csac_paper
+- population=5
+- optim.lr_critic=1e-3
+- compile.enabled=true
+- seed=0
+- total_frames=100000
+- checkpoint.include_replay_buffer=true
+- progress_bar=false
