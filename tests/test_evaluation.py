@@ -93,3 +93,26 @@ def test_command_line_writes_a_row_per_member_and_action_and_prints_the_table(po
 def test_command_line_names_a_missing_checkpoint_and_exits_2(tmp_path, capsys):
     assert _evaluate_script().main([str(tmp_path / "nowhere")]) == 2
     assert capsys.readouterr().err.startswith("error: ")
+
+
+def _reward_parts_script():
+    spec = importlib.util.spec_from_file_location("reward_parts", ROOT / "benchmarks" / "reward_parts.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_reward_parts_add_up_to_the_return_and_repeat_on_the_same_seeds():
+    from tensordict.nn import TensorDictModule
+
+    def push(obs):  # a fixed action for every member: the reward terms are gymnasium's own
+        return torch.full((*obs.shape[:-1], 6), 0.5)
+
+    policy = TensorDictModule(push, in_keys=["observation"], out_keys=["action"])
+    rows = _reward_parts_script().play(policy, "HalfCheetah-v4", 2, episodes=2, seed=0, max_steps=50)
+    assert len(rows) == 2
+    for row in rows:
+        assert row["length"] == 50
+        assert row["return"] == pytest.approx(sum(v for k, v in row.items() if k.startswith("reward_")), abs=1e-6)
+        assert row["reward_ctrl"] == pytest.approx(-0.1 * 6 * 0.25 * 50, rel=1e-6)  # HalfCheetah: 0.1 |a|^2 per step
+    assert rows[0]["distance"] == pytest.approx(rows[1]["distance"])  # same seeds, same actions
