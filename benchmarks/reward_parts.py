@@ -16,6 +16,7 @@ import statistics
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -34,7 +35,7 @@ def play(policy, env_name: str, members: int, *, episodes: int, seed: int, max_s
         sums = [{"return": 0.0, "length": 0} for _ in envs]
         live = [True] * members
         for _ in range(max_steps):
-            td = TensorDict({"observation": torch.as_tensor(obs, dtype=torch.float32)}, batch_size=[members])
+            td = TensorDict({"observation": torch.as_tensor(np.stack(obs), dtype=torch.float32)}, batch_size=[members])
             if members == 1:
                 td = td[0]
             with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
