@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -23,6 +22,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_csac.recipe.checkpoint import load_run
 from torchrl_csac.recipe.envs import env_id
+from torchrl_csac.recipe.evaluation import run_name
 
 
 def play(policy, env_name: str, members: int, *, episodes: int, seed: int, max_steps: int) -> list[dict[str, float]]:
@@ -73,10 +73,8 @@ def main(argv=None) -> None:
         members = int(cfg["population"])
         results = play(loss.actor_network, env_id(cfg["env"]), members, episodes=args.episodes, seed=args.seed,
                        max_steps=int(cfg["env"]["max_episode_steps"]))
-        run = Path(path).resolve()
-        run = run.parent if run.name == "checkpoints" else run.parent.parent
         for k, result in enumerate(results):
-            rows.append({"run": run.name, "seed": int(cfg["seed"]) + k, **result})
+            rows.append({"run": run_name(path), "seed": int(cfg["seed"]) + k, **result})
     terms = sorted({key for row in rows for key in row if key.startswith("reward_")})
     head = ["run", "seed", "return", "distance (m)", "length", *terms]
     print("| " + " | ".join(head) + " |")

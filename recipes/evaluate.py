@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from torchrl_csac.recipe.errors import RecipeError
-from torchrl_csac.recipe.evaluation import ACTIONS, evaluate_checkpoint, paired_summary
+from torchrl_csac.recipe.evaluation import ACTIONS, evaluate_checkpoint, paired_summary, run_name
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -33,13 +33,6 @@ def parse_args(argv=None) -> argparse.Namespace:
     if args.episodes < 1:
         p.error("--episodes must be >= 1")
     return args
-
-
-def run_name(path: Path) -> str:
-    """The run folder's name: ``RUN`` of ``RUN/checkpoints[/checkpoint-N]``."""
-    path = path.resolve()
-    parts = [part for part in path.parts if part != "checkpoints" and not part.startswith("checkpoint-")]
-    return parts[-1] if parts else str(path)
 
 
 def main(argv=None) -> int:

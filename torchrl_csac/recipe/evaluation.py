@@ -15,6 +15,13 @@ from torchrl_csac.recipe.errors import StartupError
 ACTIONS = ("mean", "mode")
 
 
+def run_name(path: str | Path) -> str:
+    """The run folder's name: ``RUN`` of ``RUN/checkpoints[/checkpoint-N]``."""
+    path = Path(path).resolve()
+    parts = [part for part in path.parts if part != "checkpoints" and not part.startswith("checkpoint-")]
+    return parts[-1] if parts else str(path)
+
+
 def checkpoint_frames(path: str | Path) -> int:
     """The env frames a checkpoint was saved at."""
     from torchrl_csac.recipe.checkpoint import read_run_state
