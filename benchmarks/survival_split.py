@@ -19,9 +19,11 @@ from __future__ import annotations
 import argparse
 from collections import defaultdict
 from dataclasses import dataclass
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from omegaconf import OmegaConf
 
 from torchrl_csac.recipe.results import EVAL_TAG, discover_runs, final_returns, read_scalars
 
@@ -39,8 +41,9 @@ class RewardTerms:
     dt: float
 
     @classmethod
-    def of(cls, env_name: str) -> RewardTerms:
-        env = gym.make(env_name).unwrapped
+    def of(cls, env_name: str, **env_kwargs) -> RewardTerms:
+        """The terms of ``gymnasium.make(env_name, **env_kwargs)`` (a run's ``env.kwargs``)."""
+        env = gym.make(env_name, **env_kwargs).unwrapped
         try:
             missing = [name for name in _REWARD_FIELDS if getattr(env, name, None) is None]
             if missing or not env._terminate_when_unhealthy or env_name.startswith("Ant"):
@@ -79,12 +82,20 @@ def main(argv=None) -> None:
     runs = [run for run in runs if LENGTH_TAG in run.curves]
     if not runs:
         raise SystemExit(f"no run under {' '.join(args.runs)} logged both {EVAL_TAG} and {LENGTH_TAG}")
-    terms = {env: RewardTerms.of(env) for env in sorted({run.env for run in runs})}
+    cache = {}  # one env per task and env.kwargs (a run may have changed the reward's weights)
+
+    def terms_of(run) -> RewardTerms:
+        kwargs = dict(OmegaConf.load(Path(run.run_dir) / ".hydra" / "config.yaml").env.get("kwargs") or {})
+        key = (run.env, tuple(sorted(kwargs.items())))
+        if key not in cache:
+            cache[key] = RewardTerms.of(run.env, **kwargs)
+        return cache[key]
+
     returns = final_returns(runs, metric=EVAL_TAG, last_k=args.last_k)
     lengths = final_returns(runs, metric=LENGTH_TAG, last_k=args.last_k)
     groups = defaultdict(list)
     for run, ret, length in zip(runs, returns, lengths):
-        groups[run.env, run.algorithm].append((run.seed, ret, length, terms[run.env].split(ret, length)))
+        groups[run.env, run.algorithm].append((run.seed, ret, length, terms_of(run).split(ret, length)))
 
     print("| env | algorithm | seeds | return | length | survival bonus | forward reward | distance (m) | "
           "distance per seed (m, low end) |")

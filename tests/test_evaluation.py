@@ -134,10 +134,16 @@ def test_survival_split_recovers_the_distance_of_a_hopper_rollout_from_its_retur
     assert row["distance"] == pytest.approx(forward * 0.008, abs=1e-6)
 
 
-@pytest.mark.parametrize("env_name", ["HalfCheetah-v4", "Ant-v4"])
-def test_survival_split_refuses_a_task_without_a_bounded_survival_bonus(env_name):
+@pytest.mark.parametrize("env_name, kwargs", [("HalfCheetah-v4", {}), ("Ant-v4", {}),
+                                              ("Hopper-v4", {"terminate_when_unhealthy": False})])
+def test_survival_split_refuses_a_task_without_a_bounded_survival_bonus(env_name, kwargs):
     with pytest.raises(ValueError, match=f"{env_name}: the survival split needs"):
-        _load_script("benchmarks/survival_split.py").RewardTerms.of(env_name)
+        _load_script("benchmarks/survival_split.py").RewardTerms.of(env_name, **kwargs)
+
+
+def test_survival_split_uses_the_reward_weights_a_run_gave_gymnasium():
+    terms = _load_script("benchmarks/survival_split.py").RewardTerms.of("Walker2d-v4", healthy_reward=2.0)
+    assert terms.split(3000.0, 1000.0)["survival"] == 2000.0
 
 
 def test_survival_split_reads_return_and_length_from_run_folders(tmp_path, capsys):
