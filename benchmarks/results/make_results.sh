@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Copies the finished runs (DONE marker) of run_queue.sh from RUNS_DIR into
 # benchmarks/results/runs/ (their .hydra config and TensorBoard events only: small files), then
-# regenerates the three result sets with the results tool from those folders together with each
-# set's committed curves.csv (which alone holds the runs of sessions whose folders were not kept).
+# regenerates the result sets with the results tool from those folders together with each set's
+# committed curves.csv (which alone holds the runs whose folders were not kept).
+#
+#   SETS="tune walker_ant" bash benchmarks/results/make_results.sh   # only these sets (default: all)
 set -eu
 shopt -s nullglob
 cd "$(dirname "$0")/../.."
@@ -18,6 +20,7 @@ R=$OUT/runs
 # results.py <set> <run folders...> [options]: the set's own CSV (if any) plus the given folders.
 results() {
   set_name=$1; shift
+  if [ -n "${SETS:-}" ] && [[ " $SETS " != *" $set_name "* ]]; then return 0; fi
   inputs=()
   [ -f "$OUT/$set_name/curves.csv" ] && inputs+=(--from-csv "$OUT/$set_name/curves.csv")
   while [ $# -gt 0 ] && [ "${1#--}" = "$1" ]; do inputs+=("$1"); shift; done
