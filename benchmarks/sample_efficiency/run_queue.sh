@@ -5,7 +5,7 @@
 # it works; a run committed under runs/ here with its DONE marker is skipped (a committed run
 # without it, stopped early, runs again). A line's own eval.every_frames overrides the 5000 default.
 #
-# Runs longer than one sitting: STOP_AT (a time `date -d` reads, e.g. 17:45) sends every recipe
+# Runs longer than the machine is free: STOP_AT (a time `date -d` reads, e.g. 17:45) sends every recipe
 # run SIGTERM at that time, so it stops after a checkpoint. Started again, the script resumes each
 # unfinished recipe run of $RUNS_DIR from its newest checkpoint (`resume=`), and releases the
 # claims of runs no process runs any more. Give such lines checkpoint.include_replay_buffer=true,
@@ -22,7 +22,7 @@ RUNS_DIR=$(realpath -m "${RUNS_DIR:-runs/sample_efficiency}")
 QUEUE=$(realpath "${QUEUE:-benchmarks/sample_efficiency/queue.txt}")
 JOBS=${JOBS:-2}
 mkdir -p "$RUNS_DIR"
-for claim in "$RUNS_DIR"/*.claim; do   # claims of an earlier sitting whose run has stopped
+for claim in "$RUNS_DIR"/*.claim; do   # claims of an earlier invocation whose run has stopped
   [ -d "$claim" ] || continue
   pgrep -f "$RUNS_DIR/$(basename "$claim" .claim)( |/|\$)" >/dev/null || rmdir "$claim"
 done
@@ -47,7 +47,7 @@ worker() {
     done
     dir=$RUNS_DIR/$picked
     if [ "$kind" = recipe ] && compgen -G "$dir/checkpoints/checkpoint-*" >/dev/null; then
-      # An unfinished run of an earlier sitting: continue it (its logs stay in $dir).
+      # An unfinished run of an earlier invocation: continue it (its logs stay in $dir).
       $(stop_in) python recipes/train.py resume="$dir/checkpoints" progress_bar=false \
         hydra.run.dir="$dir.resumed" >>"$RUNS_DIR/$picked.log" 2>&1 && touch "$dir/DONE"
       continue
