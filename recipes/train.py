@@ -364,10 +364,11 @@ def main(cfg: DictConfig) -> None:
     with one_line_errors(), start_run(cfg, HydraConfig.get(), CONF_DIR) as run:
         summary = train(run.cfg, run_dir=run.dir, saved_cfg=run.saved_cfg, resume_path=run.resume_path,
                         choices=run.choices)
+    last_return = summary["last_eval_return"]
+    evaluated = "no evaluation yet" if last_return is None else f"eval return {last_return:.1f}"
     print(
-        f"finished: {summary['frames']} frames, {summary['updates']} updates, "
-        f"eval return {summary['last_eval_return']}, stopped by {summary['stopped_by']}, "
-        f"checkpoint {summary['checkpoint']}"
+        f"finished: {summary['frames']} frames, {summary['updates']} updates, {evaluated}, "
+        f"stopped by {summary['stopped_by']}, checkpoint {summary['checkpoint']}"
     )
     # A stopped run is not a finished one: exit 130/143. A finished run returns normally: Hydra's
     # sweep launchers (joblib, submitit, Ray) take a SystemExit, even with status 0, for a job that

@@ -196,7 +196,7 @@ def test_sigterm_leaves_a_loadable_checkpoint_and_exits_143(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 128 + signal.SIGTERM, err[-3000:]  # a stop is not a finished run
-    assert "stopped by SIGTERM" in out
+    assert "no evaluation yet, stopped by SIGTERM" in out  # evaluations are off: no return to report
     ckpt = resolve_checkpoint_path(run / "checkpoints")
     frames = read_run_state(ckpt)["frames"]
     assert 200 <= frames < 1000000
