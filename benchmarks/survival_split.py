@@ -11,8 +11,8 @@ reward up to the control cost: ``F = R - healthy_reward * L + C``, where
 The distance walked is ``F * dt / forward_reward_weight``. The script prints both as intervals
 (on Hopper and Walker2d the control cost is at most 0.003 and 0.006 per step, so the intervals are
 narrow), per run and per algorithm, from the mean of the last ``--last-k`` evaluations.
-Ant's control cost is too large for a useful bound: ``benchmarks/reward_parts.py`` replays a
-checkpoint instead.
+Tasks with a contact cost (Ant, whose control cost is also too large for a useful bound) are
+refused: ``benchmarks/reward_parts.py`` replays a checkpoint instead.
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 from omegaconf import OmegaConf
 
-from torchrl_csac.recipe.results import EVAL_TAG, discover_runs, final_returns, read_scalars
+from torchrl_csac.recipe.results import EVAL_TAG, discover_runs, final_returns
 
 LENGTH_TAG = "eval/length"
 _REWARD_FIELDS = ("_healthy_reward", "_forward_reward_weight", "_ctrl_cost_weight", "_terminate_when_unhealthy")
@@ -46,7 +46,9 @@ class RewardTerms:
         env = gym.make(env_name, **env_kwargs).unwrapped
         try:
             missing = [name for name in _REWARD_FIELDS if getattr(env, name, None) is None]
-            if missing or not env._terminate_when_unhealthy or env_name.startswith("Ant"):
+            # A contact cost (Ant, Humanoid) is a term the split does not bound.
+            unmodelled = getattr(env, "_contact_cost_weight", None) is not None
+            if missing or unmodelled or not env._terminate_when_unhealthy:
                 raise ValueError(f"{env_name}: the survival split needs a healthy reward paid every step and a "
                                  "small control cost (Hopper, Walker2d); use benchmarks/reward_parts.py instead")
             box = np.maximum(np.square(env.action_space.low), np.square(env.action_space.high))
@@ -76,9 +78,8 @@ def main(argv=None) -> None:
     p.add_argument("--group-by", action="append", default=[], metavar="FIELD",
                    help="config fields added to the algorithm label, as in recipes/results.py")
     args = p.parse_args(argv)
-    runs = discover_runs(args.runs, metric=EVAL_TAG, group_by=args.group_by, log=lambda _: None)
-    for run in runs:
-        run.curves.update(read_scalars(run.run_dir, [LENGTH_TAG]))
+    runs = discover_runs(args.runs, metric=EVAL_TAG, group_by=args.group_by, extra_tags=[LENGTH_TAG],
+                         log=lambda _: None)
     runs = [run for run in runs if LENGTH_TAG in run.curves]
     if not runs:
         raise SystemExit(f"no run under {' '.join(args.runs)} logged both {EVAL_TAG} and {LENGTH_TAG}")

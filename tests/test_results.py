@@ -167,6 +167,15 @@ def test_duplicate_seed_keeps_the_longest_run(tmp_path):
     assert len(R.discover_runs([tmp_path], keep_duplicates=True)) == 2
 
 
+def test_discover_runs_reads_the_extra_tags_asked_for(tmp_path):
+    make_run(tmp_path / "a", seed=0, returns=flat(5))  # make_run logs eval/length = 1000 at each step
+    (plain,) = R.discover_runs([tmp_path], log=lambda _: None)
+    (run,) = R.discover_runs([tmp_path], extra_tags=["eval/length"], log=lambda _: None)
+    assert "eval/length" not in plain.curves
+    steps, lengths = run.curves["eval/length"]
+    assert list(steps) == STEPS and set(lengths) == {1000.0}
+
+
 def test_final_return_table_known_values(five_seeds):
     runs = R.discover_runs([five_seeds])
     summaries = {s.algorithm: s for s in R.summarize(runs, last_k=5, reps=2000)}

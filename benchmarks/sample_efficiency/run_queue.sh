@@ -5,8 +5,8 @@
 # it works; a run committed under runs/ here with its DONE marker is skipped (a committed run
 # without it, stopped early, runs again). A line's own eval.every_frames overrides the 5000 default.
 #
-# Runs longer than the machine is free: STOP_AT (a time `date -d` reads, e.g. 17:45) sends every recipe
-# run SIGTERM at that time, so it stops after a checkpoint. Started again, the script resumes each
+# Runs longer than the machine is free: STOP_AT (a time `date -d` reads, e.g. 17:45) sends every
+# recipe run SIGTERM at that time, so it stops after a checkpoint. Started again, the script resumes each
 # unfinished recipe run of $RUNS_DIR from its newest checkpoint (`resume=`), and releases the
 # claims of runs no process runs any more. Give such lines checkpoint.include_replay_buffer=true,
 # so the resumed run samples from the data it had.

@@ -207,16 +207,18 @@ def discover_runs(
     group_by: Sequence[str] = (),
     env_by: Sequence[str] = (),
     keep_duplicates: bool = False,
+    extra_tags: Sequence[str] = (),
     log=print,
 ) -> list[Run]:
-    """Every run folder under ``paths`` (recursively) that logged ``metric``.
+    """Every run folder under ``paths`` (recursively) that logged ``metric``, with its ``metric``,
+    KL and β curves and those of ``extra_tags`` (absent from ``Run.curves`` where not logged).
 
     Folders with a config but no ``metric`` scalars (a resumed run's new Hydra folder: its events
     go to the original folder; a run stopped before its first evaluation) are skipped with a note.
     Runs sharing env, algorithm and seed are reduced to one (see ``dedupe_runs``) unless
     ``keep_duplicates``.
     """
-    tags = list(dict.fromkeys([metric, KL_TAG, BETA_TAG]))
+    tags = list(dict.fromkeys([metric, KL_TAG, BETA_TAG, *extra_tags]))
     dirs: set[Path] = set()
     for p in paths:
         p = Path(p)
