@@ -28,7 +28,6 @@ results() {
   python recipes/results.py "${inputs[@]}" "$@" --out "$OUT/$set_name"
 }
 # The given run folders that have finished (a DONE marker), one a line.
-finished() { for run in "$@"; do if [ -f "$run/DONE" ]; then echo "$run"; fi; done; }
 # CSAC vs SAC at 100k frames on the current defaults, one population=5 run per task and algorithm
 # (benchmarks/sample_efficiency/queue.txt): final return = mean of the evaluations at 90k, 95k and
 # 100k; P(CSAC final > SAC final), frames to first reach 4000 (HalfCheetah) and 1000 (Hopper), the
@@ -74,15 +73,12 @@ results robots_return "${panda[@]}" --env-by env.dense --last-k 3 --baseline sac
 # Which CSAC on Walker2d-v4 and Ant-v4: SAC (auto alpha), loss=csac_paper and loss=csac, 100k frames,
 # one population=5 run each; final = mean of the evaluations at 90k, 95k and 100k; frames to first
 # reach 500 (a return the published SAC mean passes before 100k on both); the published SAC curve.
-# An arm whose run has not finished yet is left out of the set.
-mapfile -t mujoco < <(finished $P/{walker,ant}_{sac,csac_paper,csac}_pop5)
-results walker_ant "${mujoco[@]}" --last-k 3 --baseline sac --reach Walker2d-v4=500 --reach Ant-v4=500 \
+results walker_ant $P/{walker,ant}_{sac,csac_paper,csac}_pop5 --last-k 3 --baseline sac --reach Walker2d-v4=500 --reach Ant-v4=500 \
   --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # Tuning the default CSAC on other seeds (5-9) than the reported ones: beta = 0.01 (the default)
 # against 0.1, HalfCheetah-v4 and Hopper-v4, 100k frames, one population=5 run each; final = mean of
-# the evaluations at 90k, 95k and 100k. An arm whose run has not finished yet is left out.
-mapfile -t tune < <(finished $P/{hc,hopper}_{csac,csac_beta0.1}_tune_pop5)
-results tune "${tune[@]}" --group-by loss.beta --last-k 3 --baseline "csac (beta=0.01)" \
+# the evaluations at 90k, 95k and 100k.
+results tune $P/{hc,hopper}_{csac,csac_beta0.1}_tune_pop5 --group-by loss.beta --last-k 3 --baseline "csac (beta=0.01)" \
   --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # The same with the critics at the previous learning rate (optim.lr_critic=3e-4).
 results critics_3e-4 $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/hopper_csac_pop5 --last-k 3 \
