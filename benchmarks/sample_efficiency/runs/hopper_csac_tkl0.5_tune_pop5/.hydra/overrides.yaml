@@ -1,0 +1,10 @@
+- eval.every_frames=5000
+- env=hopper
+- loss=csac
+- loss.target_kl=0.5
+- population=5
+- compile.enabled=true
+- seed=5
+- total_frames=100000
+- checkpoint.include_replay_buffer=true
+- progress_bar=false
