@@ -80,6 +80,12 @@ results walker_ant $P/{walker,ant}_{sac,csac_paper,csac}_pop5 --last-k 3 --basel
 # the evaluations at 90k, 95k and 100k.
 results tune $P/{hc,hopper}_{csac,csac_beta0.1}_tune_pop5 --group-by loss.beta --last-k 3 --baseline "csac (beta=0.01)" \
   --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
+# The same seeds at 50k frames, with a third arm: beta adapting towards a KL of 0.5 nats
+# (loss.target_kl=0.5), whose runs stopped at 50k; every arm is cut at 50k and scored by its
+# evaluation there.
+results tune_50k $P/{hc,hopper}_{csac,csac_beta0.1,csac_tkl0.5}_tune_pop5 --group-by loss.beta --group-by loss.target_kl \
+  --max-frames 50000 --last-k 1 --baseline "csac (beta=0.01)" --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 \
+  --reference benchmarks/reference/sac_simbav2_mujoco.csv
 # The same with the critics at the previous learning rate (optim.lr_critic=3e-4).
 results critics_3e-4 $P/hc_sac_g0995_pop5 $P/hopper_sac_g0995_pop5 $P/hc_csac_pop5 $P/hopper_csac_pop5 --last-k 3 \
   --baseline sac --reach HalfCheetah-v4=4000 --reach Hopper-v4=1000 --reference benchmarks/reference/sac_simbav2_mujoco.csv
