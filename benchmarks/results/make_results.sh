@@ -27,7 +27,6 @@ results() {
   [ ${#inputs[@]} -gt 0 ] || return 0
   python recipes/results.py "${inputs[@]}" "$@" --out "$OUT/$set_name"
 }
-# The given run folders that have finished (a DONE marker), one a line.
 # CSAC vs SAC at 100k frames on the current defaults, one population=5 run per task and algorithm
 # (benchmarks/sample_efficiency/queue.txt): final return = mean of the evaluations at 90k, 95k and
 # 100k; P(CSAC final > SAC final), frames to first reach 4000 (HalfCheetah) and 1000 (Hopper), the
