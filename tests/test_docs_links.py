@@ -3,6 +3,7 @@ a file that exists and, where it names a ``#fragment`` of a Markdown file, at on
 from __future__ import annotations
 
 import re
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -21,14 +22,15 @@ def heading_anchor(heading: str) -> str:
     return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
 
 
-def anchors(path: Path) -> set[str]:
+@cache  # a page with many links to the same file reads that file once
+def anchors(path: Path) -> frozenset[str]:
     found, in_code = set(), False
     for line in path.read_text().splitlines():
         if line.startswith("```"):
             in_code = not in_code
         elif not in_code and line.startswith("#"):
             found.add(heading_anchor(line.lstrip("#")))
-    return found
+    return frozenset(found)
 
 
 def broken_links(files: list[Path]) -> list[str]:
