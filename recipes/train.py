@@ -125,6 +125,7 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         device=device,
         compiled=cfg["compile"]["enabled"],
         members=members,
+        precision=cfg["precision"],
     )
     eval_policy = evaluation_policy(actor, cfg["eval"]["action"])
     loss_module, target_updater = make_loss(loss_cfg, actor, qvalue, eval_env.action_spec_unbatched,

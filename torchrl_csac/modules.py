@@ -7,6 +7,8 @@
   with batched matmuls on inputs whose leading dim is the member (population training).
 * :func:`tanh_normal_mode` and :class:`TanhNormalMode`: the mode of a tanh-squashed Gaussian, the
   mode-corrected deterministic action of a ``TanhNormal`` policy.
+* :class:`MixedPrecision` and :func:`native_bf16`: a network whose matmuls run in bf16 while its
+  parameters, gradients and outputs stay float32, and whether the hardware multiplies bf16 natively.
 """
 from __future__ import annotations
 
@@ -18,7 +20,8 @@ import torch
 from torch import Tensor, nn
 
 __all__ = [
-    "EnsembleLinear", "EnsembleMLP", "OpaqueReLU", "TanhLogStdNormalParams", "TanhNormalMode", "tanh_normal_mode",
+    "EnsembleLinear", "EnsembleMLP", "MixedPrecision", "OpaqueReLU", "TanhLogStdNormalParams", "TanhNormalMode",
+    "native_bf16", "tanh_normal_mode",
 ]
 
 
@@ -278,3 +281,65 @@ class TanhNormalMode(nn.Module):
     def forward(self, loc: Tensor, scale: Tensor) -> Tensor:
         mode = tanh_normal_mode(loc, scale, grid=self.grid, newton_steps=self.newton_steps)
         return self.low + (self.high - self.low) * (mode + 1) / 2
+
+
+class MixedPrecision(nn.Module):
+    """Run ``module`` under ``torch.autocast`` and hand its floating outputs back in float32.
+
+    Inside, autocast runs the matmuls (``linear``, ``matmul``, ``baddbmm``, ...) on ``dtype``
+    copies of their inputs and weights, and the activations between them in ``dtype``; the
+    parameters, their gradients and the optimiser state stay float32. The outputs leave as float32,
+    so everything a loss computes from them (log-probabilities, TD targets, the KL, the temperature
+    and its gradient) is float32 arithmetic, whichever loss reads them: wrap the networks, not the
+    loss. Wrap the part that is matmuls (the MLP), not the distribution head after it.
+
+    Parameter names gain the ``module.`` prefix of the wrapper, so a state dict saved with and
+    without the wrapper do not load into each other.
+
+    Args:
+        module (nn.Module): the network, typically a ``torchrl.modules.MLP`` or an
+            :class:`EnsembleMLP`.
+        dtype (torch.dtype, optional): the matmul dtype. Defaults to ``torch.bfloat16``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl.modules import MLP
+        >>> from torchrl_csac.modules import MixedPrecision
+        >>> net = MixedPrecision(MLP(in_features=3, out_features=1, num_cells=[32]))
+        >>> out = net(torch.randn(8, 3))
+        >>> out.dtype, net.module[0].weight.dtype
+        (torch.float32, torch.float32)
+    """
+
+    def __init__(self, module: nn.Module, dtype: torch.dtype = torch.bfloat16) -> None:
+        super().__init__()
+        if dtype not in (torch.bfloat16, torch.float16):
+            raise ValueError(f"MixedPrecision needs dtype torch.bfloat16 or torch.float16, got {dtype}")
+        self.module, self.dtype = module, dtype
+
+    def forward(self, *inputs: Tensor) -> Tensor | tuple[Tensor, ...]:
+        device_type = inputs[0].device.type if inputs else "cpu"
+        with torch.autocast(device_type, dtype=self.dtype):
+            out = self.module(*inputs)
+        if isinstance(out, tuple):
+            return tuple(_float32(t) for t in out)
+        return _float32(out)
+
+    def extra_repr(self) -> str:
+        return f"dtype={self.dtype}"
+
+
+def _float32(t):
+    return t.float() if isinstance(t, Tensor) and t.is_floating_point() else t
+
+
+def native_bf16(device: str | torch.device = "cpu") -> bool:
+    """Whether ``device`` multiplies bf16 matrices in hardware: a CUDA device that supports bf16
+    (compute capability 8.0 and later), or a CPU with AVX512-BF16 or AMX. Elsewhere bf16 matmuls
+    are emulated, far slower than float32. ``"auto"`` means CUDA when it is available."""
+    device = str(device)
+    if device == "auto":
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    if device.startswith("cuda"):
+        return torch.cuda.is_available() and torch.cuda.is_bf16_supported(including_emulation=False)
+    return bool(torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported())

@@ -590,7 +590,8 @@ def load_run(path: str | Path, *, device: str = "cpu"):
     env = make_env(cfg["env"], num_envs=members)
     try:
         actor, qvalue, _ = make_actor_critic(
-            cfg["network"], env, stochastic=cfg["loss"]["name"] != "td3", device=device, members=members
+            cfg["network"], env, stochastic=cfg["loss"]["name"] != "td3", device=device, members=members,
+            precision=cfg.get("precision", "fp32"),
         )
         loss, _ = make_loss(cfg["loss"], actor, qvalue, env.action_spec_unbatched, members=members)
     finally:

@@ -210,6 +210,10 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         from torchrl_csac.recipe.schema import auto_gamma
 
         loss_cfg["gamma"] = auto_gamma(cfg["env"]["max_episode_steps"])
+    if cfg["precision"] == "auto":
+        from torchrl_csac.modules import native_bf16
+
+        cfg["precision"] = "bf16" if native_bf16(cfg["device"]) else "fp32"
     if cfg["compile"]["enabled"] == "auto":
         learning_frames = cfg["total_frames"] - cfg["collector"]["init_random_frames"]
         cfg["compile"]["enabled"] = learning_frames >= AUTO_COMPILE_MIN_FRAMES

@@ -12,6 +12,8 @@
 
 Networks for a compiled update (``compiled=True``) use :class:`OpaqueReLU` in place of
 ``nn.ReLU``: the same function and gradient, hidden from inductor (see its docstring for why).
+With ``precision="bf16"`` each MLP is wrapped in :class:`~torchrl_csac.modules.MixedPrecision`:
+bf16 matmuls, float32 parameters and outputs.
 """
 from __future__ import annotations
 
@@ -33,15 +35,17 @@ from torchrl.modules import (
 )
 from torchrl.modules.distributions import OneHotCategorical, TanhNormal
 
-from torchrl_csac.modules import EnsembleMLP, OpaqueReLU, TanhLogStdNormalParams, TanhNormalMode
+from torchrl_csac.modules import EnsembleMLP, MixedPrecision, OpaqueReLU, TanhLogStdNormalParams, TanhNormalMode
 
-__all__ = ["ACTIVATIONS", "EVAL_ACTIONS", "SCALE_MAPPINGS", "evaluation_policy", "make_actor_critic"]
+__all__ = ["ACTIVATIONS", "EVAL_ACTIONS", "PRECISIONS", "SCALE_MAPPINGS", "evaluation_policy", "make_actor_critic"]
 
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
 #: How the actor's output becomes the policy std: TorchRL's NormalParamExtractor, or a tanh-squashed log-std.
 SCALE_MAPPINGS = ("biased_softplus", "tanh_log_std")
 #: The deterministic action of the evaluation: tanh of the mean, or the squashed density's mode.
 EVAL_ACTIONS = ("mean", "mode")
+#: The dtype of the networks' matmuls (``auto`` is resolved to one of the others before the build).
+PRECISIONS = {"fp32": None, "bf16": torch.bfloat16}
 
 
 def _normal_params(net_cfg: Mapping[str, Any]) -> nn.Module:
@@ -55,19 +59,18 @@ def _normal_params(net_cfg: Mapping[str, Any]) -> nn.Module:
 
 
 def _mlp(net_cfg: Mapping[str, Any], out_features: int, device, compiled: bool = False, *,
-         members: int = 1, in_features: int | None = None) -> nn.Module:
+         members: int = 1, in_features: int | None = None, precision: str = "fp32") -> nn.Module:
     activation = ACTIVATIONS[net_cfg["activation"]]
     if compiled and activation is nn.ReLU:
         activation = OpaqueReLU
     if members > 1:
-        return EnsembleMLP(members, in_features, out_features, list(net_cfg["hidden_sizes"]), activation,
-                           device=device)
-    return MLP(
-        num_cells=list(net_cfg["hidden_sizes"]),
-        out_features=out_features,
-        activation_class=activation,
-        device=device,
-    )
+        net = EnsembleMLP(members, in_features, out_features, list(net_cfg["hidden_sizes"]), activation,
+                          device=device)
+    else:
+        net = MLP(num_cells=list(net_cfg["hidden_sizes"]), out_features=out_features, activation_class=activation,
+                  device=device)
+    dtype = PRECISIONS[precision]
+    return net if dtype is None else MixedPrecision(net, dtype)
 
 
 def make_actor_critic(
@@ -79,6 +82,7 @@ def make_actor_critic(
     device: str | torch.device = "cpu",
     compiled: bool = False,
     members: int = 1,
+    precision: str = "fp32",
 ) -> tuple[nn.Module, nn.Module, nn.Module]:
     """Build ``(actor, qvalue, exploration_policy)`` for ``env``.
 
@@ -87,14 +91,15 @@ def make_actor_critic(
     ``compiled=True`` builds the networks for a ``torch.compile``d update (:class:`OpaqueReLU`
     for ReLU); the parameters and their names are the same either way. ``members=K > 1`` builds
     K-member ensembles (:class:`~torchrl_csac.modules.EnsembleMLP`) for a population; ``env`` is
-    then the population's env, batched over the K members.
+    then the population's env, batched over the K members. ``precision``: ``"fp32"``, or ``"bf16"``
+    for bf16 matmuls (:class:`~torchrl_csac.modules.MixedPrecision`).
     """
     action_spec = env.action_spec_unbatched.to(device)
     if action_spec.domain == "discrete":
-        return _categorical_actor_critic(net_cfg, env, action_spec, device, compiled)
+        return _categorical_actor_critic(net_cfg, env, action_spec, device, compiled, precision)
     action_dim = action_spec.shape[-1]
     obs_dim = env.observation_spec_unbatched["observation"].shape[-1]
-    ensemble = {"members": members}
+    ensemble = {"members": members, "precision": precision}
     actor_in, critic_in = ({"in_features": obs_dim}, {"in_features": obs_dim + action_dim}) if members > 1 else ({}, {})
     if stochastic:
         body = nn.Sequential(_mlp(net_cfg, 2 * action_dim, device, compiled, **ensemble, **actor_in),
@@ -160,19 +165,20 @@ def evaluation_policy(actor, action: str = "mean"):
     return TensorDictSequential(params_module, TensorDictModule(mode, in_keys=["loc", "scale"], out_keys=["action"]))
 
 
-def _categorical_actor_critic(net_cfg, env, action_spec, device, compiled):
+def _categorical_actor_critic(net_cfg, env, action_spec, device, compiled, precision):
     """The discrete actor (logits -> ``OneHotCategorical``, the action spec's one-hot layout) and a
     critic with one Q value per action; the actor is also the exploration policy."""
     num_actions = action_spec.space.n
     actor = ProbabilisticActor(
-        TensorDictModule(_mlp(net_cfg, num_actions, device, compiled), in_keys=["observation"], out_keys=["logits"]),
+        TensorDictModule(_mlp(net_cfg, num_actions, device, compiled, precision=precision),
+                         in_keys=["observation"], out_keys=["logits"]),
         in_keys=["logits"],
         spec=action_spec,
         distribution_class=OneHotCategorical,
         default_interaction_type=InteractionType.RANDOM,
         return_log_prob=False,
     )
-    qvalue = ValueOperator(_mlp(net_cfg, num_actions, device, compiled), in_keys=["observation"],
+    qvalue = ValueOperator(_mlp(net_cfg, num_actions, device, compiled, precision=precision), in_keys=["observation"],
                            out_keys=["action_value"])
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
         td = env.fake_tensordict().to(device)

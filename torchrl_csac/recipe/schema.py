@@ -194,6 +194,9 @@ class RecipeConfig:
     total_frames: int = key(1_000_000, integer(1), "env steps of the whole run")
     resume: str | None = key(None, optional(string), "a checkpoint, or a `checkpoints/` folder (its newest "
                              "checkpoint), to continue")
+    precision: str = key("fp32", one_of("fp32", "bf16", "auto"), "the networks' matmuls: `fp32`; `bf16` "
+                         "(autocast, fp32 parameters and loss arithmetic); `auto`: bf16 where the hardware "
+                         "multiplies bf16 natively (docs/performance.md)")
     threads: int = key(1, integer(0), "`torch.set_num_threads`; `0` keeps torch's default (the small MLP "
                        "updates run fastest on one thread)")
     progress_bar: bool = key(True, boolean, "frames, frames per second and the latest evaluation return, "
