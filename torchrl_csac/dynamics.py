@@ -55,11 +55,16 @@ Which frame count ``F`` (every collector worker owns its own env copy):
 
 The recipe's training loop knows the exact count too: it may ``counter.set(frames)`` after every
 batch (e.g. to resynchronise after a resume); the workers' own increments keep it exact between.
+
+Fixed dynamics, for evaluating a trained policy under a model it never saw: :class:`ModelScaler`
+sets the global friction and one named body's mass of the same live models to multiples of their
+nominal values (``scaler.set(friction_scale=0.5, mass_scale=2.0)``), and reads them back.
 """
 from __future__ import annotations
 
 import copy
 import functools
+import math
 import os
 import tempfile
 import weakref
@@ -75,7 +80,10 @@ from torchrl.envs.transforms import Transform
 
 __all__ = [
     "FrictionShift",
+    "ModelScaler",
     "SharedFrameCounter",
+    "body_names",
+    "check_scale",
     "add_friction_shift",
     "shifted_env_factory",
     "friction_scale_at",
@@ -250,8 +258,7 @@ class FrictionShift(Transform):
         model_getter: Callable[[EnvBase], list] | None = None,
     ):
         super().__init__(in_keys=[], out_keys=[out_key])
-        if friction_scale <= 0:
-            raise ValueError(f"friction_scale must be positive, got {friction_scale}")
+        check_scale("friction_scale", friction_scale)
         if ramp_frames < 0 or frame_multiplier < 1:
             raise ValueError("ramp_frames must be >= 0 and frame_multiplier >= 1")
         is_tensor = isinstance(frame_counter, torch.Tensor)
@@ -391,6 +398,93 @@ class FrictionShift(Transform):
             f"ramp_frames={self.ramp_frames}, frames={self.frames}, "
             f"counter={'shared' if self.frame_counter is not None else 'per-env'})"
         )
+
+
+def check_scale(name: str, value: float) -> float:
+    """``value`` as a float if it is a finite positive multiplier, else a one-line ``ValueError``
+    naming ``name``."""
+    try:
+        scale = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r}: must be a positive number") from None
+    if not (math.isfinite(scale) and scale > 0):
+        raise ValueError(f"{name}={value!r}: must be a positive finite number")
+    return scale
+
+
+def body_names(model) -> list[str]:
+    """The named bodies of a ``mujoco.MjModel``, in body-id order (the world body included)."""
+    return [model.body(i).name for i in range(model.nbody) if model.body(i).name]
+
+
+class ModelScaler:
+    """Set the global friction and one body's mass of live MuJoCo models to multiples of their
+    nominal values.
+
+    The nominal values are those the models hold when the scaler is built; every
+    :meth:`set` writes ``nominal * scale``, so scales never compound and ``set(1.0, 1.0)``
+    restores the nominal model exactly. Only ``body_mass`` changes with the mass: the body's
+    inertia and the subtree masses MuJoCo derives at compile time stay nominal.
+
+    Args:
+        models: the live ``mujoco.MjModel`` objects (:func:`mujoco_models` of an env).
+
+    Keyword Args:
+        body (str): the body whose mass :meth:`set` scales. Defaults to ``"torso"``.
+        columns (sequence of int): the ``geom_friction`` columns scaled, over every geom: 0 sliding,
+            1 torsional, 2 rolling. Defaults to all three.
+    """
+
+    def __init__(self, models: Sequence, *, body: str = "torso", columns: Sequence[int] = (0, 1, 2)):
+        self.models = list(models)
+        if not self.models:
+            raise ValueError("models: no MuJoCo model to scale")
+        self.body = str(body)
+        self.columns = list(columns)
+        self.body_ids = []
+        for model in self.models:
+            body_id = _body_id(model, self.body)
+            if body_id < 0:
+                raise ValueError(f"body={self.body!r}: the model has no such body; its bodies are "
+                                 + ", ".join(body_names(model)))
+            if not model.body_mass[body_id] > 0:
+                raise ValueError(f"body={self.body!r}: its nominal mass is 0, so it has no mass to scale")
+            self.body_ids.append(body_id)
+        self._friction = [np.array(m.geom_friction, copy=True) for m in self.models]
+        self._mass = [float(m.body_mass[b]) for m, b in zip(self.models, self.body_ids)]
+
+    @property
+    def nominal_mass(self) -> list[float]:
+        """The body's nominal mass in each model."""
+        return list(self._mass)
+
+    def set(self, friction_scale: float = 1.0, mass_scale: float = 1.0) -> None:
+        """Write ``nominal * scale`` into every model's ``geom_friction`` (the chosen columns) and
+        the body's ``body_mass``."""
+        friction_scale = check_scale("friction_scale", friction_scale)
+        mass_scale = check_scale("mass_scale", mass_scale)
+        for model, body_id, friction, mass in zip(self.models, self.body_ids, self._friction, self._mass):
+            model.geom_friction[:, self.columns] = friction[:, self.columns] * friction_scale
+            model.body_mass[body_id] = mass * mass_scale
+
+    def read_back(self) -> list[tuple[float, float]]:
+        """Per model, the scales its live arrays hold now: ``sum(geom_friction) / sum(nominal)``
+        over the scaled columns, and ``body_mass / nominal`` of the body."""
+        out = []
+        for model, body_id, friction, mass in zip(self.models, self.body_ids, self._friction, self._mass):
+            nominal = float(friction[:, self.columns].sum())
+            now = float(np.asarray(model.geom_friction)[:, self.columns].sum())
+            out.append((now / nominal if nominal else math.nan, float(model.body_mass[body_id]) / mass))
+        return out
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(models={len(self.models)}, body={self.body!r}, columns={self.columns})"
+
+
+def _body_id(model, name: str) -> int:
+    import mujoco
+
+    return int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name))
 
 
 def logged_scale(data: TensorDictBase, key: str = "friction_scale") -> float | None:
