@@ -49,16 +49,18 @@ from torchrl.checkpoint import (
     CheckpointError,
     GlobalRNGState,
     RunCheckpointer,
+    StateDictCheckpointAdapter,
     resume_config,
 )
 
 from torchrl_csac.recipe.errors import RecipeError, StartupError
 
 __all__ = [
-    "CheckpointDamaged", "CheckpointNotWritten", "INVENTORY", "SWITCHABLE_GROUPS", "ResumePoint", "VerifiedCheckpoint",
-    "VerifiedRunCheckpointer", "check_checkpoint", "checkpoints_in", "complete_resumed_config",
-    "find_checkpoint", "load_run", "make_checkpointer", "read_run_state", "remove_leftovers",
-    "resolve_checkpoint_path", "resumed_run_config", "set_run_folder",
+    "CheckpointDamaged", "CheckpointNotWritten", "CheckpointRefused", "DATA_SUFFIXES", "INVENTORY",
+    "SWITCHABLE_GROUPS", "DataOnlyStateDictAdapter", "ResumePoint", "VerifiedCheckpoint", "VerifiedRunCheckpointer",
+    "check_checkpoint", "checkpoints_in", "complete_resumed_config", "find_checkpoint", "load_run",
+    "make_checkpointer", "read_run_state", "refuse_code", "remove_leftovers", "resolve_checkpoint_path",
+    "resumed_run_config", "set_run_folder",
 ]
 
 #: The file of a checkpoint that records the size and SHA-256 of each of its other files.
@@ -78,6 +80,53 @@ SWITCHABLE_GROUPS = ("collector", "eval", "logger", "checkpoint")
 
 class CheckpointDamaged(StartupError):
     """A checkpoint is missing a file, or a file differs from its recorded size or SHA-256."""
+
+
+class CheckpointRefused(StartupError):
+    """A checkpoint holds a file that is not data (a pickle, a ``torch.save`` file): loading it
+    could run code, so nothing of it is loaded."""
+
+
+# ---------------------------------------------------------------------------------------------
+# What a checkpoint may hold
+
+#: The only files a checkpoint may hold: JSON (read with ``json``) and raw tensor bytes (mapped
+#: with ``torch.from_file``). Everything else that TorchRL and tensordict can write into one (a
+#: non-tensor entry's ``other.pickle``, a replay buffer's ``prefetch.pkl``, a ``torch.save`` file)
+#: is read with pickle, which runs whatever code the file names. The SHA-256 inventory does not
+#: help: whoever edits a checkpoint can rewrite it.
+DATA_SUFFIXES = (".json", ".memmap")
+
+
+def _code_files(path: Path) -> list[str]:
+    """The files of a checkpoint (a folder, or an archive) that are not data."""
+    if path.is_dir():
+        names = [p.relative_to(path).as_posix() for p in sorted(path.rglob("*")) if p.is_file() or p.is_symlink()]
+        links = {p.relative_to(path).as_posix() for p in path.rglob("*") if p.is_symlink()}
+    else:
+        import zipfile
+
+        try:
+            with zipfile.ZipFile(path) as archive:
+                names = [n for n in archive.namelist() if not n.endswith("/")]
+        except (OSError, zipfile.BadZipFile):
+            return []  # not an archive: the manifest check says what it is
+        links = set()
+    return [n for n in names if n in links or not n.endswith(DATA_SUFFIXES)]
+
+
+def refuse_code(path: str | Path) -> None:
+    """Refuse a checkpoint that holds anything but JSON and tensor files, before anything of it is
+    read (:class:`CheckpointRefused`, naming the first such file). A symbolic link counts as code:
+    it could lead the loader to a file outside the checkpoint."""
+    path = Path(path)
+    found = _code_files(path)
+    if found:
+        more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
+        raise CheckpointRefused(
+            f"checkpoint {path} holds {found[0]}{more}, which is not data (a pickle or another file that can run code "
+            f"when loaded): refused, nothing was loaded; a checkpoint may hold only {' and '.join(DATA_SUFFIXES)} files"
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -145,6 +194,7 @@ def check_checkpoint(path: str | Path) -> str | None:
             problems.append(f"{name} has {file.stat().st_size} bytes, expected {size}")
         elif _sha256(file) != digest:
             problems.append(f"{name} does not match its recorded SHA-256")
+    problems += [f"{name} is not data (it could run code when loaded)" for name in _code_files(path)]
     if not problems:
         return None
     return problems[0] + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else "")
@@ -156,6 +206,26 @@ def _free_name(path: Path, tag: str) -> Path:
     while candidate.exists():
         candidate, n = path.with_name(f"{path.name}.{tag}-{n}"), n + 1
     return candidate
+
+
+class DataOnlyStateDictAdapter(StateDictCheckpointAdapter):
+    """TorchRL's state-dict adapter, reading its tensordict payload with pickle disabled
+    (``allow_pickle=False``): a non-tensor entry's ``other.pickle`` is an error, not code that
+    runs. (:func:`refuse_code` refuses such a checkpoint before this is reached.)"""
+
+    def load(self, component, path: Path, *, map_location, tensor_load_kwargs, args, kwargs):
+        payload = path / self.state_directory
+        if not payload.is_dir() or tensor_load_kwargs:
+            return super().load(component, path, map_location=map_location, tensor_load_kwargs=tensor_load_kwargs,
+                                args=args, kwargs=kwargs)
+        import tensordict
+        from torchrl.checkpoint._checkpoint import _decode_state_dict_value
+
+        tensors = tensordict.load(payload, allow_pickle=False)
+        with open(path / self.schema_filename, encoding="utf-8") as file:
+            schema = json.load(file)
+        component.load_state_dict(_decode_state_dict_value(schema, tensors, map_location), *args, **kwargs)
+        return None
 
 
 class VerifiedCheckpoint(Checkpoint):
@@ -173,6 +243,12 @@ class VerifiedCheckpoint(Checkpoint):
     def __init__(self, *, manifest_metadata: Mapping[str, Any] | None = None, **kwargs):
         super().__init__(**kwargs)
         self.manifest_metadata = dict(manifest_metadata or {})
+
+    def _resolve_adapter(self, component):
+        adapter = super()._resolve_adapter(component)
+        if type(adapter) is StateDictCheckpointAdapter:
+            return DataOnlyStateDictAdapter(adapter.payload_format, archive_compression=adapter.archive_compression)
+        return adapter
 
     def save(self, path, *, format=None, metadata=None, **kwargs) -> Path:
         metadata = {**self.manifest_metadata, **(metadata or {})}
@@ -203,6 +279,7 @@ class VerifiedRunCheckpointer(RunCheckpointer):
 
     def restore(self, *, map_location: Any = None) -> bool:
         if self.resume_path is not None:
+            refuse_code(self.resume_path)
             problem = check_checkpoint(self.resume_path)
             if problem is not None:
                 raise CheckpointDamaged(f"checkpoint {self.resume_path} is damaged: {problem}")
@@ -321,6 +398,7 @@ def find_checkpoint(path: str | Path) -> ResumePoint:
     """
     path = Path(path).expanduser().absolute()
     if is_checkpoint_path(path):
+        refuse_code(path)
         problem = check_checkpoint(path)
         if problem is not None:
             intact = (p for _, p in reversed(checkpoints_in(path.parent)) if p != path and check_checkpoint(p) is None)
@@ -344,6 +422,7 @@ def find_checkpoint(path: str | Path) -> ResumePoint:
         raise StartupError(f"resume={path}: no checkpoint there (expected a checkpoint or a checkpoints/ folder)")
     damaged = []
     for _, candidate in reversed(candidates):
+        refuse_code(candidate)  # refused, not skipped: someone put it there
         problem = check_checkpoint(candidate)
         if problem is None:
             return ResumePoint(candidate, damaged=damaged)
@@ -597,5 +676,5 @@ def load_run(path: str | Path, *, device: str = "cpu"):
     finally:
         if not env.is_closed:  # a batched env starts lazily: it may never have started
             env.close()
-    Checkpoint(loss=loss).load(path, components={"loss"}, map_location=device)
+    VerifiedCheckpoint(loss=loss).load(path, components={"loss"}, map_location=device)
     return loss, cfg

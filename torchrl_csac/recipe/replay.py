@@ -1,17 +1,19 @@
 """Replay buffer builder: ``TensorDictReplayBuffer`` over a lazy tensor or memmap storage."""
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from tensordict import TensorDict
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import PrioritizedSampler, RandomSampler
 
 from torchrl_csac.samplers import EmphasizeRecentSampler
 from torchrl_csac.transforms import NStepTransform
 
-__all__ = ["STORAGES", "prioritized_available", "make_replay_buffer"]
+__all__ = ["STORAGES", "DataOnlyReplayBuffer", "prioritized_available", "make_replay_buffer"]
 
 STORAGES = ("lazy_tensor", "lazy_memmap")
 
@@ -23,6 +25,43 @@ def prioritized_available() -> bool:
     except Exception:  # ImportError, or an undefined-symbol OSError/RuntimeError
         return False
     return True
+
+
+class DataOnlyReplayBuffer(TensorDictReplayBuffer):
+    """TorchRL's ``TensorDictReplayBuffer`` whose saves hold no pickle.
+
+    TorchRL pickles the prefetch queue (``prefetch.pkl``) into every dump, even an empty one, and
+    loading a pickle runs whatever code it names: a checkpoint holding one is refused
+    (:func:`torchrl_csac.recipe.checkpoint.refuse_code`). Here the queue is saved as JSON
+    (``prefetch.json``) and its batches as memory-mapped tensordicts (``prefetch/<i>``), read back
+    with pickle disabled."""
+
+    def _dump_prefetch_state(self, path: Path, prefetch_state: dict[str, Any] | None) -> None:
+        state = dict(prefetch_state or {})
+        queue = list(state.pop("queue", None) or ())
+        entries = []
+        for i, item in enumerate(queue):
+            data, info = item if isinstance(item, tuple) and len(item) == 2 else (item, None)
+            saved = {"data": data}
+            if info is not None:
+                saved["info"] = TensorDict(dict(info), batch_size=[])
+            TensorDict(saved, batch_size=[]).memmap(Path(path) / "prefetch" / f"{i:04d}")
+            entries.append({"info": info is not None})
+        with open(Path(path) / "prefetch.json", "w", encoding="utf-8") as file:
+            json.dump({**state, "entries": entries}, file)
+
+    def _load_prefetch_state(self, path: Path) -> dict[str, Any] | None:
+        saved = Path(path) / "prefetch.json"
+        if not saved.exists():
+            return None
+        with open(saved, encoding="utf-8") as file:
+            state = json.load(file)
+        queue = []
+        for i, entry in enumerate(state.pop("entries", [])):
+            loaded = TensorDict.load_memmap(Path(path) / "prefetch" / f"{i:04d}", allow_pickle=False)
+            data = loaded["data"].clone()  # out of the checkpoint's files, which the rotation deletes
+            queue.append((data, dict(loaded["info"].clone().items())) if entry.get("info") else data)
+        return {**state, "queue": tuple(queue)}
 
 
 def make_replay_buffer(
@@ -50,7 +89,7 @@ def make_replay_buffer(
                                          min_recent=int(rb_cfg["recent_min"]))
     else:
         sampler = RandomSampler()
-    buffer = TensorDictReplayBuffer(
+    buffer = DataOnlyReplayBuffer(
         storage=storage,
         sampler=sampler,
         batch_size=int(rb_cfg["batch_size"]),
