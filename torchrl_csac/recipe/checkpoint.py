@@ -59,8 +59,8 @@ __all__ = [
     "CheckpointDamaged", "CheckpointNotWritten", "CheckpointRefused", "DATA_SUFFIXES", "INVENTORY",
     "SWITCHABLE_GROUPS", "DataOnlyStateDictAdapter", "ResumePoint", "VerifiedCheckpoint", "VerifiedRunCheckpointer",
     "check_checkpoint", "checkpoints_in", "complete_resumed_config", "find_checkpoint", "load_run",
-    "make_checkpointer", "read_run_state", "refuse_code", "remove_leftovers", "resolve_checkpoint_path",
-    "resumed_run_config", "set_run_folder",
+    "make_checkpointer", "read_run_state", "refuse_code", "refuse_shape_changes", "remove_leftovers",
+    "resolve_checkpoint_path", "resumed_run_config", "set_run_folder",
 ]
 
 #: The file of a checkpoint that records the size and SHA-256 of each of its other files.
@@ -610,6 +610,50 @@ def resumed_run_config(composed, checkpoint: str | Path, overrides: Sequence[str
         resumed[group] = OmegaConf.to_container(composed[group], resolve=False)
     config = complete_resumed_config(resumed, composed, conf_dir)
     return config, {**choices, **given}
+
+
+#: Keys whose value fixes the shape of a tensor in a checkpoint: the members of a population, the
+#: networks' layers and critics, the env's observation and action sizes. ``replay_buffer.*`` count
+#: only for a checkpoint that holds the buffer.
+SHAPE_KEYS = ("population", "network.hidden_sizes", "loss.num_qvalue_nets", "loss.n_steps", "env.task",
+              "env.version", "env.builder")
+_BUFFER_SHAPE_KEYS = ("replay_buffer.size", "replay_buffer.storage")
+
+
+def refuse_shape_changes(plain: Mapping[str, Any], checkpoint: str | Path) -> None:
+    """Refuse a resumed run whose config (``plain``, validated) changes a key that fixes the shape
+    of what ``checkpoint`` holds (:data:`SHAPE_KEYS`): restoring it would fail on the first tensor
+    of another shape, after the run started. Raises ``ConfigError`` naming the key."""
+    from omegaconf import OmegaConf
+
+    from torchrl_csac.recipe.config import ConfigError
+
+    saved = Checkpoint.read_component(checkpoint, "config", default=None)
+    if not isinstance(saved, Mapping):
+        return
+    try:
+        saved = OmegaConf.to_container(OmegaConf.create(dict(saved)), resolve=True)
+    except Exception:  # an interpolation of an older recipe: the restore still checks the shapes
+        return
+    keys = list(SHAPE_KEYS)
+    holds_buffer = "replay_buffer" in Checkpoint.manifest(checkpoint)["components"]
+    if holds_buffer and plain["checkpoint"]["include_replay_buffer"]:
+        keys += _BUFFER_SHAPE_KEYS
+
+    def select(cfg, key):
+        for part in key.split("."):
+            if not isinstance(cfg, Mapping) or part not in cfg:
+                return None
+            cfg = cfg[part]
+        return cfg
+
+    for key in keys:
+        then, now = select(saved, key), select(plain, key)
+        if then is not None and now is not None and then != now:
+            raise ConfigError(
+                f"{key}={now!r} is not allowed: expected {then!r}, the resumed checkpoint's (it fixes the shapes of "
+                "the tensors the checkpoint holds): drop the override, or start a new run"
+            )
 
 
 def complete_resumed_config(resumed, composed, conf_dir: str | Path):

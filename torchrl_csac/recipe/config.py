@@ -60,6 +60,23 @@ def _check_population(cfg: dict[str, Any]) -> None:
             _fail(key, value, f"{allowed} with population={members}")
 
 
+#: The largest ``population``: each member is an env, a replay buffer and a network set in one
+#: process, and K members are built before the first frame (K = 100000 took minutes, then ~80 GB).
+MAX_POPULATION = 256
+#: NumPy seeds are 32-bit (``np.random.seed``); member k of a population is seeded ``seed + k``.
+MAX_SEED = 2**32 - 1
+
+
+def _check_ranges(cfg: dict[str, Any]) -> None:
+    members = cfg["population"]
+    if members > MAX_POPULATION:
+        _fail("population", members, f"an integer in [1, {MAX_POPULATION}] (every member's env, replay buffer "
+              "and networks live in this one process)")
+    if cfg["seed"] + members - 1 > MAX_SEED:
+        _fail("seed", cfg["seed"], f"an integer in [0, {MAX_SEED - members + 1}] (NumPy takes 32-bit seeds; "
+              f"population={members} seeds seed ... seed+{members - 1})")
+
+
 #: ``compile.enabled=auto`` compiles the update when a run learns for at least this many frames:
 #: compiling costs 17-70 s per process on a CPU, and saves about 2-3 ms per update.
 AUTO_COMPILE_MIN_FRAMES = 50_000
@@ -141,6 +158,7 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         schema[group] = checks(section_schema(group, values if isinstance(values, Mapping) else {}))
     _check_group("", cfg, schema)
 
+    _check_ranges(cfg)
     # Cross-field checks.
     rb, col, loss_cfg = cfg["replay_buffer"], cfg["collector"], cfg["loss"]
     if rb["batch_size"] > rb["size"]:

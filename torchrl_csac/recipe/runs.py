@@ -256,6 +256,7 @@ def start_run(cfg, hydra_cfg, conf_dir: str | Path):
         find_checkpoint,
         is_checkpoint_path,
         read_run_state,
+        refuse_shape_changes,
         remove_leftovers,
         resumed_run_config,
     )
@@ -287,6 +288,7 @@ def start_run(cfg, hydra_cfg, conf_dir: str | Path):
             refuse_earlier_checkpoints(run_dir)
         plain = validate(cfg, resumed_frames=resumed_frames)
         if resume is not None:
+            refuse_shape_changes(plain, resume.path)
             _warn(resume.set_aside())
         _warn(remove_leftovers((resume.path.parent if resume is not None else run_dir / "checkpoints")))
         started = True
