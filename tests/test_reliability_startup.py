@@ -1,7 +1,8 @@
 """Values that pass a bound but cannot run are refused at start-up: one line, exit 2, no run folder.
 
 Non-finite numbers, seeds NumPy does not take, a population beyond the stated bound, and resume
-overrides that change the shape of a tensor the checkpoint holds.
+overrides that change the shape of a tensor the checkpoint holds. And a resumed run writes only
+into the folder that holds its checkpoints (a copy, not the original).
 """
 from __future__ import annotations
 
@@ -84,3 +85,28 @@ def test_command_line_refuses_a_resume_that_changes_the_networks_and_leaves_no_r
     assert proc.returncode == 2, proc.stderr[-3000:]
     assert _one_error(proc).startswith("error: network.hidden_sizes=[32, 32] is not allowed: expected [16, 16]")
     assert not (tmp_path / "outputs").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# A run writes only into its own folder
+
+
+def _digest(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_resuming_a_copied_run_writes_only_into_the_copy(tmp_path):
+    from recipe_helpers import csv_scalar, run_train
+
+    original, copy = tmp_path / "original", tmp_path / "copy"
+    run_train(original, *TINY)
+    shutil.copytree(original, copy, symlinks=True)  # as cp -a, or a folder received from elsewhere
+    before = _digest(original)
+    resumed = run_train(copy, f"resume={copy / 'checkpoints'}", "total_frames=600")
+    assert _digest(original) == before  # every file of the original, byte for byte
+    notes = [line for line in resumed.stderr.splitlines() if line.startswith("note: ")]
+    assert f"note: checkpoint-000000000400 was written in run folder {original}; this run writes into {copy}, " \
+           "the folder that holds it" in notes, resumed.stderr[-3000:]
+    assert [s for s, _ in csv_scalar(copy, "train/updates")][-2:] == [500, 600]

@@ -60,7 +60,7 @@ __all__ = [
     "SWITCHABLE_GROUPS", "DataOnlyStateDictAdapter", "ResumePoint", "VerifiedCheckpoint", "VerifiedRunCheckpointer",
     "check_checkpoint", "checkpoints_in", "complete_resumed_config", "find_checkpoint", "load_run",
     "make_checkpointer", "read_run_state", "refuse_code", "refuse_shape_changes", "remove_leftovers",
-    "resolve_checkpoint_path", "resumed_run_config", "set_run_folder",
+    "resolve_checkpoint_path", "resumed_run_config", "run_folder_of", "set_run_folder",
 ]
 
 #: The file of a checkpoint that records the size and SHA-256 of each of its other files.
@@ -283,7 +283,11 @@ class VerifiedRunCheckpointer(RunCheckpointer):
             problem = check_checkpoint(self.resume_path)
             if problem is not None:
                 raise CheckpointDamaged(f"checkpoint {self.resume_path} is damaged: {problem}")
-        return super().restore(map_location=map_location)
+        restored = super().restore(map_location=map_location)
+        state = self.checkpoint.components.get("run_state")
+        if restored and self.resume_path is not None and isinstance(state, dict) and "run_dir" in state:
+            state["run_dir"] = str(run_folder_of(self.resume_path))  # the copy's folder, not the recorded one
+        return restored
 
     def save(self, step: int, *, force: bool = False) -> Path | None:
         try:
@@ -464,9 +468,32 @@ def remove_leftovers(folder: str | Path) -> list[str]:
 # The config of a resumed run
 
 
+def recorded_run_folder(path: str | Path) -> str | None:
+    """The run folder a checkpoint's ``run_state`` records (where its run logged)."""
+    state = Checkpoint.read_component(path, "run_state", default={})
+    return state.get("run_dir") if isinstance(state, Mapping) else None
+
+
+def run_folder_of(path: str | Path) -> Path:
+    """The run folder a run resumed from the checkpoint at ``path`` writes into: the folder that
+    holds its ``checkpoints/`` folder, wherever the checkpoint was written. A copied run (``cp -a``,
+    a folder received from another machine) then logs into the copy, never into the original's
+    folder, whose absolute path the checkpoint records. A checkpoint outside a ``checkpoints/``
+    folder keeps its recorded folder (:func:`set_run_folder` sets it)."""
+    path = Path(path).absolute()
+    if path.parent.name == "checkpoints":
+        return path.parent.parent
+    recorded = recorded_run_folder(path)
+    return Path(recorded) if recorded else path.parent
+
+
 def read_run_state(path: str | Path) -> dict[str, Any]:
-    """The ``run_state`` component (frame counters, run folder) of a checkpoint."""
-    return dict(Checkpoint.read_component(resolve_checkpoint_path(path), "run_state"))
+    """The ``run_state`` component (frame counters, run folder) of a checkpoint; its ``run_dir`` is
+    the folder a resumed run writes into (:func:`run_folder_of`)."""
+    path = resolve_checkpoint_path(path)
+    state = dict(Checkpoint.read_component(path, "run_state"))
+    state["run_dir"] = str(run_folder_of(path))
+    return state
 
 
 def set_run_folder(path: str | Path, run_dir: str | Path) -> None:

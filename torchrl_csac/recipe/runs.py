@@ -256,6 +256,7 @@ def start_run(cfg, hydra_cfg, conf_dir: str | Path):
         find_checkpoint,
         is_checkpoint_path,
         read_run_state,
+        recorded_run_folder,
         refuse_shape_changes,
         remove_leftovers,
         resumed_run_config,
@@ -265,6 +266,7 @@ def start_run(cfg, hydra_cfg, conf_dir: str | Path):
     run_dir = Path(hydra_cfg.runtime.output_dir)
     locks: list[RunFolderLock] = []
     owns_run_dir = started = False
+    notes: list[str] = []
 
     def lock(folder: Path) -> None:
         locks.append(RunFolderLock(folder).acquire())
@@ -284,11 +286,16 @@ def start_run(cfg, hydra_cfg, conf_dir: str | Path):
             state = read_run_state(resume.path)
             resumed_frames = int(state["frames"])
             lock(Path(state["run_dir"]))
+            recorded = recorded_run_folder(resume.path)
+            if recorded and Path(recorded).absolute() != Path(state["run_dir"]):
+                notes.append(f"note: {resume.path.name} was written in run folder {recorded}; this run writes into "
+                             f"{state['run_dir']}, the folder that holds it")
         else:
             refuse_earlier_checkpoints(run_dir)
         plain = validate(cfg, resumed_frames=resumed_frames)
         if resume is not None:
             refuse_shape_changes(plain, resume.path)
+            _warn(notes)
             _warn(resume.set_aside())
         _warn(remove_leftovers((resume.path.parent if resume is not None else run_dir / "checkpoints")))
         started = True
