@@ -230,9 +230,15 @@ def discover_runs(
             dirs.add(cfg_file.parent.parent.resolve())
     runs = []
     for d in sorted(dirs):
-        if _is_population_folder(d):  # its members (members/seed<N>/) are the runs
+        # One broken run (a malformed config, an unreadable log) is skipped in one line: the others
+        # are still reported.
+        try:
+            if _is_population_folder(d):  # its members (members/seed<N>/) are the runs
+                continue
+            run = load_run(d, group_by=group_by, env_by=env_by, tags=tags)
+        except Exception as err:
+            log(f"skipped {_display_path(d)}: {_reading_error(err)}")
             continue
-        run = load_run(d, group_by=group_by, env_by=env_by, tags=tags)
         if metric not in run.curves:
             log(f"skipped {run.run_dir}: no '{metric}' scalars")
             continue
@@ -240,6 +246,15 @@ def discover_runs(
     if not keep_duplicates:
         runs = dedupe_runs(runs, metric=metric, log=log)
     return runs
+
+
+def _reading_error(err: BaseException) -> str:
+    """One line saying why a run folder could not be read."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    filename = getattr(err, "filename", None)
+    where = f" ({filename})" if filename and not any(str(filename) in line for line in lines) else ""
+    text = " ".join(lines) or "unreadable"
+    return f"{type(err).__name__}: {text[:300]}{where}"
 
 
 def _is_population_folder(run_dir: Path) -> bool:
