@@ -1,4 +1,4 @@
-"""Every relative link in the README and the Markdown under ``docs/`` and ``benchmarks/`` points at
+"""Every relative link in the README and the Markdown under ``docs/``, ``benchmarks/`` and ``study/`` points at
 a file that exists and, where it names a ``#fragment`` of a Markdown file, at one of its headings."""
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ LINK = re.compile(r"\]\(([^)\s]+)\)")
 
 
 def markdown_files(root: Path) -> list[Path]:
-    return [root / "README.md", *sorted((root / "docs").glob("*.md")), *sorted((root / "benchmarks").rglob("*.md"))]
+    return [root / "README.md", *sorted((root / "docs").glob("*.md")),
+            *sorted((root / "benchmarks").rglob("*.md")), *sorted((root / "study").rglob("*.md"))]
 
 
 def heading_anchor(heading: str) -> str:

@@ -1,33 +1,42 @@
 """The sample-efficiency ablation table: evaluation return at 50k and 100k frames per variant.
 
-Reads every finished run under ``benchmarks/sample_efficiency/runs/`` (recipe runs: TensorBoard
-``eval/return``; ``benchmarks/plain_sac.py`` runs: their ``curves.csv``), groups them by the run
-name without its ``_seedN`` suffix, and prints a markdown table with the published SAC reference
-beside them. The recipe's old defaults come from the committed set
-(``benchmarks/results/old_defaults/curves.csv``, algorithm ``sac``), run with the same protocol.
+Reads every finished run (a ``DONE`` marker) under ``benchmarks/sample_efficiency/runs/`` of a tree
+that holds the raw run folders (recipe runs: TensorBoard ``eval/return``; ``benchmarks/plain_sac.py``
+runs: their ``curves.csv``), groups them by the run name without its ``_seedN`` suffix, and prints a
+markdown table with the published SAC reference beside them. The recipe's old defaults come from
+the set ``old_defaults`` (algorithm ``sac``), run with the same protocol. The raw folders are in
+the history (``study/runs.csv``)::
 
-    python benchmarks/sample_efficiency/make_table.py > benchmarks/sample_efficiency/results.md
-    # the same seeds in every row, at more points (a comparison of seed-matched arms):
-    python benchmarks/sample_efficiency/make_table.py --seeds 0 1 2 --frames 20000 40000 50000 \
-        > benchmarks/sample_efficiency/results_seeds0-2.md
+    mkdir /tmp/raw && git archive <commit> benchmarks/sample_efficiency/runs | tar -x -C /tmp/raw
+    # the sets tune, ere and n_steps have their own tables: their runs are left out here
+    SKIP="--skip csac_tune csac_beta0.1_tune sac_ere csac_ere sac_nstep3 csac_nstep3"
+    python study/analysis/make_table.py --root /tmp/raw $SKIP > study/sets/sample_efficiency/results.md
+    # the same seeds in every row, at more points (a comparison of seed-matched arms), on the
+    # variants run by then:
+    SKIP="$SKIP csac_paper csac_qlr1e-3 sac_alpha0.2 sac_alpha0.7 td3_g099_qlr3e-4_50k td3_qlr1e-3_50k"
+    python study/analysis/make_table.py --root /tmp/raw $SKIP --seeds 0 1 2 --frames 20000 40000 50000 \
+        > study/sets/sample_efficiency/results_seeds0-2.md
 """
 from __future__ import annotations
 
 import argparse
 import re
 import sys
+import tempfile
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
+STUDY = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(STUDY))
+
+from curves import expand  # noqa: E402
 
 from torchrl_csac.recipe.results import EVAL_TAG, read_curves_csv, read_scalars  # noqa: E402
 
-RUNS = ROOT / "benchmarks" / "sample_efficiency" / "runs"
-MAIN = ROOT / "benchmarks" / "results" / "old_defaults" / "curves.csv"
+RUNS = Path("benchmarks") / "sample_efficiency" / "runs"  # inside --root
+OLD_DEFAULTS = STUDY / "sets" / "old_defaults"
 FRAMES = (20_000, 50_000, 100_000)  # the published reference has these points
 # Published SAC (SimbaV2 repository, results/baseline/sac.csv: MuJoCo v4, 10 seeds, deterministic
 # evaluation), mean ± std over seeds at the evaluation nearest to each frame count.
@@ -69,14 +78,18 @@ def value_at(steps: np.ndarray, values: np.ndarray, frames: int) -> float | None
     return float(values[ok][-1]) if ok.any() else None
 
 
-def curves() -> dict[tuple[str, str], dict[int, tuple[np.ndarray, np.ndarray]]]:
+def curves(root: Path) -> dict[tuple[str, str], dict[int, tuple[np.ndarray, np.ndarray]]]:
     """(task, variant) -> seed -> (steps, values)."""
     out: dict = defaultdict(dict)
-    for run in read_curves_csv(MAIN):
+    with tempfile.TemporaryDirectory() as tmp:
+        old_defaults = read_curves_csv(expand(OLD_DEFAULTS, tmp))
+    for run in old_defaults:
         if run.algorithm == "sac" and EVAL_TAG in run.curves:
             out[(run.env, "recipe, old defaults (set old_defaults)")][run.seed] = run.curves[EVAL_TAG]
-    for folder in sorted(RUNS.glob("*")):
+    for folder in sorted((root / RUNS).glob("*")):
         population = re.fullmatch(r"([a-z]+)_(.+)_pop(\d+)", folder.name)
+        if population and population[1] not in TASKS:  # the table covers HalfCheetah and Hopper
+            continue
         if population and (folder / "DONE").exists():  # population=K: one run folder per member
             task, variant = TASKS[population[1]], population[2]
             for member in sorted((folder / "members").glob("seed*")):
@@ -97,10 +110,13 @@ def curves() -> dict[tuple[str, str], dict[int, tuple[np.ndarray, np.ndarray]]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--root", type=Path, required=True,
+                        help="a folder holding benchmarks/sample_efficiency/runs/ of the commit in study/runs.csv")
+    parser.add_argument("--skip", nargs="+", default=[], metavar="VARIANT", help="leave out these variants")
     parser.add_argument("--seeds", type=int, nargs="+", help="only these seeds, in every row")
     parser.add_argument("--frames", type=int, nargs="+", default=list(FRAMES), help="the columns")
     args = parser.parse_args()
-    rows = curves()
+    rows = {key: seeds for key, seeds in curves(args.root).items() if key[1] not in args.skip}
     if args.seeds is not None:
         rows = {key: {s: c for s, c in seeds.items() if s in args.seeds} for key, seeds in rows.items()}
         rows = {key: seeds for key, seeds in rows.items() if seeds}

@@ -1,7 +1,7 @@
 """Where a trained MuJoCo policy's return comes from: gymnasium's reward terms and the distance
 walked, per member of each checkpoint, with the deterministic action (tanh of the mean).
 
-    python benchmarks/reward_parts.py RUN/checkpoints [RUN/checkpoints ...] --episodes 5
+    python study/analysis/reward_parts.py RUN/checkpoints [RUN/checkpoints ...] --episodes 5
 
 On Ant-v4 a policy that stands still is paid about 1 per step for staying up (``reward_survive``)
 and loses little to ``reward_ctrl``, so its return nears 1000 without walking; the distance and

@@ -1,7 +1,7 @@
 """How much of a Hopper or Walker2d return is the bonus for staying up, and how far the policy
 walked, read from the committed evaluation curves alone (no checkpoint, no replay).
 
-    python benchmarks/survival_split.py RUN [RUN ...] [--last-k 3] [--group-by FIELD]
+    python study/analysis/survival_split.py RUN [RUN ...] [--last-k 3] [--group-by FIELD]
 
 On these gymnasium tasks a step pays ``healthy_reward + forward_reward_weight * x_velocity -
 ctrl_cost``, and with ``terminate_when_unhealthy`` every step of an episode, the last one too, is
@@ -12,7 +12,7 @@ The distance walked is ``F * dt / forward_reward_weight``. The script prints bot
 (on Hopper and Walker2d the control cost is at most 0.003 and 0.006 per step, so the intervals are
 narrow), per run and per algorithm, from the mean of the last ``--last-k`` evaluations.
 Tasks with a contact cost (Ant, whose control cost is also too large for a useful bound) are
-refused: ``benchmarks/reward_parts.py`` replays a checkpoint instead.
+refused: ``study/analysis/reward_parts.py`` replays a checkpoint instead.
 """
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ class RewardTerms:
             unmodelled = getattr(env, "_contact_cost_weight", None) is not None
             if missing or unmodelled or not env._terminate_when_unhealthy:
                 raise ValueError(f"{env_name}: the survival split needs a healthy reward paid every step and a "
-                                 "small control cost (Hopper, Walker2d); use benchmarks/reward_parts.py instead")
+                                 "small control cost (Hopper, Walker2d); use study/analysis/reward_parts.py instead")
             box = np.maximum(np.square(env.action_space.low), np.square(env.action_space.high))
             return cls(float(env._healthy_reward), float(env._forward_reward_weight),
                        float(env._ctrl_cost_weight * box.sum()), float(env.dt))

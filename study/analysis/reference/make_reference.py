@@ -5,8 +5,8 @@ The source is the SimbaV2 repository's SAC baseline (https://github.com/dojeon-a
 evaluation every 16,666 env steps. This script reduces it to the mean and the std across seeds per
 (task, env step) for the MuJoCo tasks:
 
-    python benchmarks/reference/make_reference.py path/to/SimbaV2/results/baseline/sac.csv \
-        > benchmarks/reference/sac_simbav2_mujoco.csv
+    python study/analysis/reference/make_reference.py path/to/SimbaV2/results/baseline/sac.csv \
+        > study/analysis/reference/sac_simbav2_mujoco.csv
 """
 from __future__ import annotations
 
