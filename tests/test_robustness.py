@@ -158,16 +158,19 @@ def test_presets_span_rrls_bounds_with_ten_points_per_dimension():
 @pytest.mark.parametrize("run", ["population_run", "single_run"])
 def test_grid_point_at_nominal_scales_reproduces_the_ordinary_evaluation_of_its_seed(run, request):
     path = request.getfixturevalue(run) / CHECKPOINT
-    # point 1 is seeded with seed + 1, and comes after a point that changed the model
-    rows = evaluate_grid(path, Grid((0.1, 1.0)), episodes=2, seed=10)
-    ordinary = evaluate_checkpoint(path, actions=["mean"], episodes=2, seed=11)
+    # point 2 of the four, (1.0, 1.0), is seeded with seed + 2 and comes after points that changed the model
+    rows = evaluate_grid(path, Grid((0.1, 1.0), (1.0, 3.0)), episodes=2, seed=10)
+    ordinary = evaluate_checkpoint(path, actions=["mean"], episodes=2, seed=12)
     seeds = [r["seed"] for r in ordinary]
-    nominal = {s: np.mean([r["return"] for r in rows if r["seed"] == s and r["friction_scale"] == 1.0])
-               for s in seeds}
-    assert [nominal[s] for s in seeds] == pytest.approx([r["return"] for r in ordinary], rel=1e-6)
-    slippery = {s: np.mean([r["return"] for r in rows if r["seed"] == s and r["friction_scale"] == 0.1])
-                for s in seeds}
-    assert all(slippery[s] != nominal[s] for s in seeds)  # the scaled model is the one played
+
+    def mean_return(seed, friction, mass):
+        return np.mean([r["return"] for r in rows
+                        if (r["seed"], r["friction_scale"], r["mass_scale"]) == (seed, friction, mass)])
+
+    assert [mean_return(s, 1.0, 1.0) for s in seeds] == pytest.approx([r["return"] for r in ordinary], rel=1e-6)
+    for s in seeds:  # the scaled model is the one played, in each dimension
+        assert mean_return(s, 0.1, 1.0) != mean_return(s, 1.0, 1.0)
+        assert mean_return(s, 1.0, 3.0) != mean_return(s, 1.0, 1.0)
 
 
 def test_each_member_point_and_episode_gets_a_row_with_its_training_seed(population_run):
@@ -243,6 +246,22 @@ def test_members_evaluated_on_different_grids_are_refused_in_one_line():
     with pytest.raises(ValueError, match=r"^E at 100 frames: csac seed 0 was evaluated on 1 grid points, another "
                                          r"member on 1 other ones"):
         member_scores(rows)
+
+
+def test_an_episode_given_twice_is_refused_in_one_line():
+    rows = _rows("sac", 0, {(1.0, 1.0): [1.0]})
+    with pytest.raises(ValueError, match=r"^E at 100 frames: sac seed 0 has episode 0 at friction x1, mass x1 twice; "
+                                         r"give each checkpoint once$"):
+        member_scores(rows + rows)
+
+
+def test_a_run_without_a_mujoco_env_is_refused_in_one_line(tmp_path):
+    run = tmp_path / "pendulum"
+    train_in_process(run, *TINY, "eval=none", "total_frames=200", "collector.init_random_frames=100",
+                     "collector.utd_ratio=0.1")
+    with pytest.raises(StartupError, match=r"^Pendulum-v1: the grid scales a MuJoCo model's friction and masses; "
+                                           r"the run at .* has no MuJoCo env$"):
+        evaluate_grid(run / CHECKPOINT, Grid())
 
 
 def test_long_csv_round_trips_every_value_exactly(tmp_path):

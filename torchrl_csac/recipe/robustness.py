@@ -245,8 +245,16 @@ def read_grid_csv(paths: str | Path | Sequence[str | Path]) -> list[dict[str, An
 def _point_means(rows: Iterable[Mapping[str, Any]]) -> dict[tuple, dict[tuple[float, float], float]]:
     """Per member ``(env, checkpoint_frames, algorithm, seed)``: its mean return at each grid point."""
     returns: dict[tuple, dict[tuple[float, float], list[float]]] = defaultdict(lambda: defaultdict(list))
+    seen = set()
     for row in rows:
         member = (row["env"], row["checkpoint_frames"], row["algorithm"], row["seed"])
+        episode = (*member, row["friction_scale"], row["mass_scale"], row["episode"])
+        if episode in seen:  # the same checkpoint given twice would weigh its member double
+            raise ValueError(f"{row['env']} at {row['checkpoint_frames']} frames: {row['algorithm']} "
+                             f"seed {row['seed']} has episode {row['episode']} at friction "
+                             f"x{row['friction_scale']:g}, mass x{row['mass_scale']:g} twice; "
+                             "give each checkpoint once")
+        seen.add(episode)
         returns[member][(row["friction_scale"], row["mass_scale"])].append(float(row["return"]))
     return {member: {point: float(np.mean(v)) for point, v in points.items()} for member, points in returns.items()}
 
