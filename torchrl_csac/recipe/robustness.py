@@ -198,7 +198,8 @@ def evaluate_grid(
                     })
             if log is not None:
                 returns = [r["return"] for r in rows[-members * int(episodes):]]
-                log(f"{name} {algorithm} seeds {first_seed}-{first_seed + members - 1} {frames} frames: "
+                who = f"seed {first_seed}" if members == 1 else f"seeds {first_seed}-{first_seed + members - 1}"
+                log(f"{name} {algorithm} {who} {frames} frames: "
                     f"point {point + 1}/{len(grid)} friction x{friction_scale:g} {grid.body} mass x{mass_scale:g}: "
                     f"mean return {np.mean(returns):.1f} ({time.perf_counter() - start:.1f} s)")
         scaler.set(1.0, 1.0)
