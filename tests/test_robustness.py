@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import csv
+import importlib.util
 
 import numpy as np
 import pytest
-from recipe_helpers import TINY, train_in_process
-from test_evaluation import _load_script
+from recipe_helpers import ROOT, TINY, train_in_process
 
 pytest.importorskip("mujoco", reason="the dynamics grid needs MuJoCo (gymnasium[mujoco])")
 
@@ -47,6 +47,14 @@ def single_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("single") / "run"
     train_in_process(run, *SHORT, "loss=sac")
     return run
+
+
+def _cli():
+    """``recipes/robustness.py`` as a module (``recipes`` is no package)."""
+    spec = importlib.util.spec_from_file_location("robustness_cli", ROOT / "recipes" / "robustness.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def _nominal_model():
@@ -274,7 +282,7 @@ def test_long_csv_round_trips_every_value_exactly(tmp_path):
 # ------------------------------------------------------------------------------------------- command line
 def test_command_line_writes_the_long_csv_the_summary_and_a_heatmap_per_arm(population_run, single_run, tmp_path,
                                                                               capsys):
-    robustness = _load_script("recipes/robustness.py")
+    robustness = _cli()
     out = tmp_path / "rob"
     status = robustness.main([str(population_run / "checkpoints"), str(single_run / "checkpoints"),
                               "--friction", "0.5,1", "--mass", "1:2:2", "--reps", "200", "--out", str(out)])
@@ -303,7 +311,7 @@ def test_command_line_writes_the_long_csv_the_summary_and_a_heatmap_per_arm(popu
     (["--preset", "rrls-hopper-2d"], "error: the grid is for Hopper; the run at "),
 ])
 def test_command_line_reports_bad_input_in_one_line_and_exits_2(single_run, tmp_path, capsys, args, message):
-    robustness = _load_script("recipes/robustness.py")
+    robustness = _cli()
     assert robustness.main([str(single_run / CHECKPOINT), *args, "--out", str(tmp_path / "rob")]) == 2
     err = capsys.readouterr().err
     assert err.startswith(message) and err.count("\n") == 1
