@@ -151,6 +151,7 @@ def test_grid_points_are_friction_major_and_scale_lists_parse():
 def test_presets_span_rrls_bounds_with_ten_points_per_dimension():
     expected = {"rrls-halfcheetah-1d": ("HalfCheetah", (0.1, 3.0), (1.0, 1.0), 1),
                 "rrls-halfcheetah-2d": ("HalfCheetah", (0.1, 4.0), (0.1, 7.0), 10),
+                "rrls-hopper-1d": ("Hopper", (0.1, 3.0), (1.0, 1.0), 1),
                 "rrls-hopper-2d": ("Hopper", (0.1, 3.0), (0.1, 3.0), 10)}
     assert set(PRESETS) == set(expected)
     for name, (task, friction, mass, mass_points) in expected.items():

@@ -117,6 +117,7 @@ PRESETS: dict[str, Preset] = {
                                   "HalfCheetah: friction x [0.1, 3.0]"),
     "rrls-halfcheetah-2d": Preset("HalfCheetah", Grid(linspace(0.1, 4.0, 10), linspace(0.1, 7.0, 10)),
                                   "HalfCheetah: friction x [0.1, 4.0] by torso mass x [0.1, 7.0]"),
+    "rrls-hopper-1d": Preset("Hopper", Grid(linspace(0.1, 3.0, 10)), "Hopper: friction x [0.1, 3.0]"),
     "rrls-hopper-2d": Preset("Hopper", Grid(linspace(0.1, 3.0, 10), linspace(0.1, 3.0, 10)),
                              "Hopper: friction x [0.1, 3.0] by torso mass x [0.1, 3.0]"),
 }
