@@ -26,13 +26,40 @@ from torchrl.weight_update import SharedMemWeightSyncScheme
 from torchrl_csac.recipe.envs import env_factory, make_env
 from torchrl_csac.recipe.errors import RecipeError
 
-__all__ = ["COLLECTORS", "CollectorWorkerError", "make_collector", "shutdown", "sync_weights"]
+__all__ = ["COLLECTORS", "CollectorStopped", "CollectorWorkerError", "make_collector", "shutdown", "sync_weights"]
 
 COLLECTORS = ("single", "multi_sync", "multi_async", "ray")
 
 
 class CollectorWorkerError(RecipeError):
     """A collector worker died, or sent nothing within the configured time."""
+
+
+class CollectorStopped(CollectorWorkerError):
+    """The workers ended because the signal that stops the run reached them too: Ctrl-C and job
+    schedulers signal the whole process group. A stop, not a failure: its exit status is the
+    signal's (130 SIGINT, 143 SIGTERM), after the learner's checkpoint."""
+
+    def __init__(self, message: str, signal_name: str):
+        super().__init__(message)
+        self.signal_name = signal_name
+        self.exit_status = 128 + signal.Signals[signal_name].value
+
+
+def _stop_requested() -> str | None:
+    """The signal a run's ``StopOnSignal`` has received, if any."""
+    from torchrl.checkpoint import StopOnSignal
+
+    for number in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(number)
+        if isinstance(handler, StopOnSignal) and handler.requested:
+            return handler.signal_name
+    return None
+
+
+#: How a worker ends when a signal to the process group reaches it: its own handler exits
+#: (status 0 or 1), or the signal's default action kills it.
+_SIGNALLED_EXITS = (0, 1, -signal.SIGINT, -signal.SIGTERM)
 
 
 def _how(exitcode: int) -> str:
@@ -95,6 +122,17 @@ class _WatchedWorkers:
             if not alive and exitcode is not None:
                 dead.append((i, exitcode))
         if dead:
+            stopped = _stop_requested()
+            if stopped is None and all(code in _SIGNALLED_EXITS for _, code in dead):
+                # The same signal may be on its way to this process: its handler runs once the main
+                # thread is back in Python, which this sleep gives it.
+                time.sleep(0.3)
+                stopped = _stop_requested()
+            if stopped is not None:
+                raise CollectorStopped(
+                    f"collector={self.kind}: stopped by {stopped}, which reached the workers too (a signal to the "
+                    "process group, as Ctrl-C and job schedulers send): the learner's state is checkpointed; "
+                    "resume= continues the run", stopped)
             # When one worker dies, TorchRL SIGTERMs the others: name a worker that died otherwise.
             i, exitcode = min(dead, key=lambda worker: worker[1] == -signal.SIGTERM)
             raise CollectorWorkerError(f"collector={self.kind}: worker {i} of {len(procs)} died ({_how(exitcode)})")

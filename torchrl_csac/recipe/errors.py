@@ -3,7 +3,8 @@
 Every error a user can cause or meet (a config value, a damaged checkpoint, a run folder in use
 or not writable, a dead collector worker, a NaN loss) ends the command line with one line on
 stderr and an exit status: ``2`` when the run is refused at start-up, ``1`` when it fails while
-training, ``130`` on a second SIGINT/SIGTERM. A run stopped by its first signal saves a checkpoint
+training, ``130`` on a second SIGINT/SIGTERM, ``130``/``143`` on a SIGINT/SIGTERM during set-up
+(before the run trains: nothing is saved, no run folder is left). A run stopped by its first signal saves a checkpoint
 and exits with the shell's status for that signal (``130`` SIGINT, ``143`` SIGTERM), so that
 ``train.py ... && next`` and job schedulers tell a stopped run from a finished one.
 ``TORCHRL_CSAC_DEBUG=1`` prints the traceback above that line.
@@ -16,8 +17,8 @@ import sys
 import traceback
 from contextlib import contextmanager
 
-__all__ = ["DEBUG_ENV", "RecipeError", "StartupError", "command_line", "error_line", "one_line_errors",
-           "stopped_status"]
+__all__ = ["DEBUG_ENV", "Interrupted", "RecipeError", "StartupError", "command_line", "error_line", "interruptible",
+           "one_line_errors", "stopped_status"]
 
 #: Environment variable: ``1`` prints the full traceback above the one-line error.
 DEBUG_ENV = "TORCHRL_CSAC_DEBUG"
@@ -81,9 +82,59 @@ def _report(err: BaseException) -> int:
     return exit_status(err)
 
 
+class Interrupted(KeyboardInterrupt):
+    """A SIGINT or SIGTERM that arrived while no stop was being handled (during set-up, or while
+    the last checkpoint is written): the command line ends at once, as the signal asks."""
+
+    def __init__(self, signal_name: str):
+        super().__init__(signal_name)
+        self.signal_name = signal_name
+        self.run_folder = _hydra_run_folder()  # Hydra forgets it as the exception leaves its run
+
+
+def _hydra_run_folder() -> tuple[str, str | None, str] | None:
+    """``(run folder, Hydra's subfolder, log name)`` of the Hydra run in progress, if any."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        if not HydraConfig.initialized():
+            return None
+        hydra_cfg = HydraConfig.get()
+        return str(hydra_cfg.runtime.output_dir), hydra_cfg.output_subdir, f"{hydra_cfg.job.name}.log"
+    except Exception:
+        return None
+
+
+def _raise_interrupted(signal_number: int, frame) -> None:
+    raise Interrupted(signal.Signals(signal_number).name)
+
+
+@contextmanager
+def interruptible():
+    """SIGINT and SIGTERM raise :class:`Interrupted` in the block (a run's ``StopOnSignal``
+    replaces this while it trains): the first signal during set-up is an interruption, reported
+    as such, after the block's cleanups (no run folder is left). Python's own SIGINT handler would
+    raise a plain ``KeyboardInterrupt``, and SIGTERM would end the process without a line."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, _raise_interrupted) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, signal.SIG_DFL if handler is None else handler)
+
+
 def _interrupted(err: KeyboardInterrupt) -> int:
     if debugging():
         traceback.print_exception(err)
+    if isinstance(err, Interrupted):
+        print(f"error: interrupted by {err.signal_name}: nothing was saved since the last checkpoint (none, if "
+              "the run had not started training)", file=sys.stderr, flush=True)
+        return 128 + signal.Signals[err.signal_name].value
     print("error: interrupted by a second signal: nothing was saved since the last checkpoint",
           file=sys.stderr, flush=True)
     return 130
@@ -100,6 +151,20 @@ def one_line_errors():
         sys.exit(_report(err))
 
 
+def _remove_unused_run_folder(err: Interrupted) -> None:
+    """After an interruption while Hydra was still writing the run folder (before the recipe's
+    own start-up, which cleans up after itself), remove that folder if it holds only Hydra's files."""
+    if err.run_folder is None:
+        return
+    try:
+        from torchrl_csac.recipe.runs import remove_if_unused
+
+        folder, subdir, log_name = err.run_folder
+        remove_if_unused(folder, hydra_subdir=subdir, log_name=log_name)
+    except Exception:  # a second fault while reporting the first: keep the folder
+        pass
+
+
 def command_line(main) -> None:
     """Run a ``@hydra.main`` function as the command line, reporting in one line the errors Hydra
     meets before the function runs (a run folder that cannot be created or written): Hydra is
@@ -108,8 +173,11 @@ def command_line(main) -> None:
     user_full_error = bool(os.environ.get("HYDRA_FULL_ERROR"))
     os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
-        main()
+        with interruptible():
+            main()
     except KeyboardInterrupt as err:
+        if isinstance(err, Interrupted):
+            _remove_unused_run_folder(err)
         sys.exit(_interrupted(err))
     except Exception as err:
         from hydra.errors import CompactHydraException

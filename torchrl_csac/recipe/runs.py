@@ -33,7 +33,7 @@ from typing import Any
 
 from hydra.experimental.callback import Callback
 
-from torchrl_csac.recipe.errors import StartupError
+from torchrl_csac.recipe.errors import Interrupted, StartupError
 
 __all__ = ["LOCK_NAME", "Run", "RunFolderCallback", "RunFolderInUse", "RunFolderLock", "remove_if_unused", "start_run"]
 
@@ -301,8 +301,10 @@ def start_run(cfg, hydra_cfg, conf_dir: str | Path):
         started = True
         yield Run(dir=str(run_dir), cfg=plain, saved_cfg=OmegaConf.to_container(cfg, resolve=False),
                   resume_path=resume.path if resume is not None else None, choices=choices)
-    except BaseException:
-        if not started and owns_run_dir:
+    except BaseException as err:
+        # An interruption while the run sets up (its envs, networks, workers) leaves no folder
+        # either: remove_if_unused keeps a folder that holds anything the run wrote.
+        if (not started or isinstance(err, Interrupted)) and owns_run_dir:
             for held in reversed(locks):
                 held.release()
             locks.clear()

@@ -1,8 +1,0 @@
-- env=halfcheetah
-- loss=csac
-- loss.beta=0.1
-- seed=2
-- total_frames=100000
-- compile.enabled=true
-- eval.every_frames=5000
-- progress_bar=false

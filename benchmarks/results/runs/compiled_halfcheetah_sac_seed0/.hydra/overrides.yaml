@@ -1,7 +1,0 @@
-- env=halfcheetah
-- loss=sac
-- compile.enabled=true
-- seed=0
-- total_frames=100000
-- eval.every_frames=5000
-- progress_bar=false

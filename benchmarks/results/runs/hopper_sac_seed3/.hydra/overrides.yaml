@@ -1,6 +1,0 @@
-- env=hopper
-- loss=sac
-- seed=3
-- total_frames=100000
-- eval.every_frames=5000
-- progress_bar=false

@@ -1,7 +1,0 @@
-- env=halfcheetah
-- loss=sac
-- env.shift.at_frames=25000
-- seed=0
-- total_frames=50000
-- eval.every_frames=5000
-- progress_bar=false

@@ -1,8 +1,0 @@
-- env=halfcheetah
-- loss=sac
-- loss.alpha_init=0.01
-- compile.enabled=true
-- seed=2
-- total_frames=100000
-- eval.every_frames=5000
-- progress_bar=false

@@ -1,9 +1,0 @@
-- env=halfcheetah
-- loss=csac
-- population=5
-- optim.lr_critic=1e-3
-- compile.enabled=true
-- seed=0
-- total_frames=50000
-- eval.every_frames=5000
-- progress_bar=false

@@ -1,8 +1,0 @@
-- env=halfcheetah
-- loss=sac
-- collector.frames_per_batch=1
-- compile.enabled=true
-- seed=0
-- total_frames=50000
-- eval.every_frames=5000
-- progress_bar=false

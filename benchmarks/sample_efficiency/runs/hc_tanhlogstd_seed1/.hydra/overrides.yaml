@@ -1,8 +1,0 @@
-- env=halfcheetah
-- loss=sac
-- network.scale_mapping=tanh_log_std
-- compile.enabled=true
-- seed=1
-- total_frames=50000
-- eval.every_frames=5000
-- progress_bar=false

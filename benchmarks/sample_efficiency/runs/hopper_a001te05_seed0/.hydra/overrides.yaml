@@ -1,9 +1,0 @@
-- env=hopper
-- loss=sac
-- loss.alpha_init=0.01
-- loss.target_entropy=-1.5
-- compile.enabled=true
-- seed=0
-- total_frames=100000
-- eval.every_frames=5000
-- progress_bar=false

@@ -1,8 +1,0 @@
-- env=hopper
-- loss=csac
-- population=5
-- compile.enabled=true
-- seed=0
-- total_frames=100000
-- eval.every_frames=5000
-- progress_bar=false

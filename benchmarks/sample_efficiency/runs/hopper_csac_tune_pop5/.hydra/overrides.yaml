@@ -1,9 +1,0 @@
-- eval.every_frames=5000
-- env=hopper
-- loss=csac
-- population=5
-- compile.enabled=true
-- seed=5
-- total_frames=100000
-- checkpoint.include_replay_buffer=true
-- progress_bar=false

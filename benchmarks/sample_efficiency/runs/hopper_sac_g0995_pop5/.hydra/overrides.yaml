@@ -1,9 +1,0 @@
-- env=hopper
-- loss=sac
-- population=5
-- loss.gamma=0.995
-- compile.enabled=true
-- seed=0
-- total_frames=100000
-- eval.every_frames=5000
-- progress_bar=false
