@@ -14,9 +14,11 @@ saves the learner's state on this error, so that ``resume=`` continues the run.
 """
 from __future__ import annotations
 
+import os
 import signal
 import time
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 from torch import nn
@@ -105,11 +107,67 @@ class _WatchedSharedMemScheme(SharedMemWeightSyncScheme):
         super()._wait_for_unacknowledged_workers()
 
 
+class _NoBatch(BaseException):
+    """Raised by the alarm in the learner's wait for a batch (a ``BaseException``, so that no
+    ``except Exception`` in TorchRL's loop takes it for its own error)."""
+
+
+def _raise_no_batch(signal_number, frame) -> None:
+    raise _NoBatch()
+
+
+def _stopped(pid: int) -> bool:
+    """Whether a process is stopped (SIGSTOP, SIGTSTP) or traced: it runs no code."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as file:
+            return file.read().rsplit(")", 1)[1].split()[0] in ("T", "t")
+    except (OSError, IndexError):
+        return False
+
+
 class _WatchedWorkers:
     """Mixin for TorchRL's multi-process collectors: checks the worker processes before and after
-    every batch and weight push, and raises :class:`CollectorWorkerError` naming a dead one."""
+    every batch and weight push, and raises :class:`CollectorWorkerError` naming a dead one, or
+    the workers when no batch comes within ``timeout_s`` seconds (a hung or stopped worker would
+    leave the learner in TorchRL's queue read for ever)."""
 
     kind = "multi"
+    #: seconds the learner waits for a batch (``collector.timeout_s``); ``None``: no bound
+    timeout_s: float | None = None
+    #: the first batch starts the workers (imports, envs): it gets at least this long
+    first_batch_s = 600.0
+
+    @contextmanager
+    def _bounded_wait(self, seconds: float | None):
+        import threading
+
+        if not seconds or threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = signal.signal(signal.SIGALRM, _raise_no_batch)
+        signal.setitimer(signal.ITIMER_REAL, seconds)
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+
+    def _silent(self, waited: float) -> CollectorWorkerError:
+        """The error naming the workers that sent nothing; stopped ones are killed, so that the
+        collector's shutdown does not wait for them too."""
+        procs = list(getattr(self, "procs", ()))
+        stopped = [i for i, proc in enumerate(procs) if proc.pid and _stopped(proc.pid)]
+        for i in stopped:
+            try:
+                os.kill(procs[i].pid, signal.SIGKILL)
+            except OSError:
+                pass
+        if stopped:
+            who = ", ".join(f"worker {i}" for i in stopped) + f" of {len(procs)} (stopped: SIGSTOP or a debugger)"
+        else:
+            who = f"none of the {len(procs)} workers (hung)"
+        return CollectorWorkerError(f"collector={self.kind}: no batch for {waited:g} s (collector.timeout_s="
+                                    f"{self.timeout_s:g}) from {who}")
 
     def check_workers(self) -> None:
         procs = list(getattr(self, "procs", ()))
@@ -138,11 +196,16 @@ class _WatchedWorkers:
             raise CollectorWorkerError(f"collector={self.kind}: worker {i} of {len(procs)} died ({_how(exitcode)})")
 
     def iterator(self):
-        batches = super().iterator()
+        batches, first = super().iterator(), True
         while True:
             self.check_workers()
+            wait = self.timeout_s and (max(self.timeout_s, self.first_batch_s) if first else self.timeout_s)
             try:
-                batch = next(batches)
+                with self._bounded_wait(wait):
+                    batch = next(batches)
+            except _NoBatch:
+                self.check_workers()  # a worker that died meanwhile is named as such
+                raise self._silent(wait) from None
             except StopIteration:
                 return
             # TorchRL's "At least one process failed" (RuntimeError), or its close() of a worker it
@@ -151,6 +214,7 @@ class _WatchedWorkers:
             except (RuntimeError, ValueError):
                 self.check_workers()
                 raise
+            first = False
             yield batch
 
     def update_policy_weights_(self, *args, **kwargs):
@@ -228,6 +292,7 @@ def make_collector(
         scheme = _WatchedSharedMemScheme(atomic=True)
         collector = cls(factories, policy, weight_sync_schemes={"policy": scheme}, **common, **extra)
         scheme.check_workers = collector.check_workers
+        collector.timeout_s = float(collector_cfg.get("timeout_s") or 0) or None
     if seed is not None:
         collector.set_seed(int(seed))  # worker i gets a seed derived from this one
     return collector

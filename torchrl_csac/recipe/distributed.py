@@ -72,6 +72,7 @@ def make_ray_collector(
         )
     else:
         init["address"] = ray_cfg["address"]
+        _wait_for_cluster(str(ray_cfg["address"]), float(ray_cfg["timeout_s"]))
     with warnings.catch_warnings():
         # RayCollector warns that async random warm-up frames are split across workers: intended.
         warnings.filterwarnings("ignore", message="async distributed data collection with init_random_frames")
@@ -92,6 +93,39 @@ def make_ray_collector(
             },
             timeout_s=float(ray_cfg["timeout_s"]),
         )
+
+
+#: The longest wait for a Ray cluster's address to accept a connection (within collector.ray.timeout_s).
+CONNECT_S = 30.0
+
+
+def _wait_for_cluster(address: str, timeout_s: float) -> None:
+    """Wait until ``host:port`` (or ``ray://host:port``) accepts a TCP connection, for at most
+    ``min(timeout_s, CONNECT_S)`` seconds; raise :class:`CollectorWorkerError` naming the address
+    otherwise. ``ray.init`` retries an unreachable address for ever. (``auto`` is left to Ray,
+    which fails at once when it finds no cluster.)"""
+    import socket
+
+    target = address.removeprefix("ray://")
+    host, separator, port = target.rpartition(":")
+    if not separator or not port.isdigit():
+        return
+    host = host.strip("[]") or "127.0.0.1"
+    bound = min(timeout_s, CONNECT_S)
+    deadline, why = time.monotonic() + bound, "no answer"
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            with socket.create_connection((host, int(port)), timeout=max(min(left, 5.0), 0.1)):
+                return
+        except OSError as err:
+            why = err.strerror or type(err).__name__
+        if time.monotonic() + 0.5 > deadline:
+            raise CollectorWorkerError(
+                f"collector.ray.address={address}: no Ray cluster answers there within {bound:g} s ({why}); "
+                "start the cluster (ray start --head), or use collector.ray.address=null for a local Ray"
+            )
+        time.sleep(0.5)
 
 
 class _Liveness:

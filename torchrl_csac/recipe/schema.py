@@ -387,6 +387,9 @@ class CollectorConfig:
     envs_per_worker: int = key(1, integer(1), "envs stepped in series (`SerialEnv`) per worker")
     init_random_frames: int = key(5000, integer(0), "warm-up with uniformly random actions and no updates")
     utd_ratio: float = key(1.0, number(0.0, lo_open=True), "gradient updates per env step")
+    timeout_s: float = key(300, number(0.0, lo_open=True), "`multi_sync`/`multi_async`: a worker that sends no "
+                           "batch for this long (a hung or stopped process) stops the run after a checkpoint; "
+                           "the first batch, which starts the workers, gets at least 600 s")
 
 
 @dataclass
