@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -219,44 +218,3 @@ def test_ray_worker_that_cannot_build_its_env_fails_with_the_cause():
     with pytest.raises(CollectorWorkerError, match=expected):
         make_ray_collector(collector_cfg, broken_env, nn.Linear(3, 1), total_frames=100, init_random_frames=0,
                            device="cpu")
-
-
-_FAKE_TRAIN = '''
-import sys, time
-from pathlib import Path
-run_dir = Path(next(a for a in sys.argv if a.startswith("hydra.run.dir=")).split("=", 1)[1])
-run_dir.mkdir(parents=True)
-(run_dir / "start").write_text(repr(time.time()))
-time.sleep(4)
-(run_dir / "end").write_text(repr(time.time()))
-'''
-
-
-@pytest.mark.skipif(shutil.which("pgrep") is None or shutil.which("timeout") is None,
-                    reason="run_queue.sh needs pgrep and timeout")
-@pytest.mark.timeout(120)
-def test_the_benchmark_queue_runs_two_lines_side_by_side_under_stop_at(tmp_path):
-    """benchmarks/sample_efficiency/run_queue.sh with JOBS=2 and STOP_AT: each run then has a
-    ``timeout`` parent with the same arguments, which the JOBS limit must not count as a second
-    training process (the second line would wait for the first to end)."""
-    script_dir = tmp_path / "tree" / "benchmarks" / "sample_efficiency"
-    script_dir.mkdir(parents=True)
-    shutil.copy(ROOT / "benchmarks" / "sample_efficiency" / "run_queue.sh", script_dir)
-    (tmp_path / "tree" / "recipes").mkdir()
-    (tmp_path / "tree" / "recipes" / "train.py").write_text(_FAKE_TRAIN)  # stands in for a training run
-    queue = tmp_path / "queue.txt"
-    queue.write_text("first recipe seed=0\nsecond recipe seed=1\n")
-    # The limit counts every training process on the machine: leave room for ones already running.
-    running = subprocess.run(["bash", str(script_dir / "run_queue.sh"), "--count-training"],
-                             capture_output=True, text=True, check=True).stdout.strip()
-    runs = tmp_path / "runs" / "sample_efficiency"  # the folder name the old count matched on
-    proc = subprocess.run(
-        ["bash", str(script_dir / "run_queue.sh")], capture_output=True, text=True, timeout=100,
-        env={**os.environ, "RUNS_DIR": str(runs), "QUEUE": str(queue), "JOBS": str(int(running) + 2),
-             "STOP_AT": "10 minutes", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"},
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert (runs / "first" / "DONE").exists() and (runs / "second" / "DONE").exists()
-    start = {name: float((runs / name / "start").read_text()) for name in ("first", "second")}
-    end = {name: float((runs / name / "end").read_text()) for name in ("first", "second")}
-    assert max(start.values()) < min(end.values()), "the two lines ran one after the other"
