@@ -330,9 +330,14 @@ def test_command_line_resumes_from_the_newest_intact_checkpoint_and_refuses_a_da
 
 def test_a_fork_points_its_checkpoint_at_its_own_run_folder_and_the_checkpoint_stays_intact(run, tmp_path):
     fork = tmp_path / "fork"
+    single = tmp_path / "shared" / _ckpt(run, 400).name  # one checkpoint, outside a checkpoints/ folder
+    shutil.copytree(_ckpt(run, 400), single)
+    set_run_folder(single, fork)
+    assert check_checkpoint(single) is None
+    assert read_run_state(single)["run_dir"] == str(fork)
+    # In a checkpoints/ folder, the run folder is the one that holds it, whatever it records.
     set_run_folder(_ckpt(run, 400), fork)
-    assert check_checkpoint(_ckpt(run, 400)) is None
-    assert read_run_state(_ckpt(run, 400))["run_dir"] == str(fork)
+    assert check_checkpoint(_ckpt(run, 400)) is None and read_run_state(_ckpt(run, 400))["run_dir"] == str(run)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -272,6 +272,58 @@ class CheckpointNotWritten(RecipeError):
     """A checkpoint could not be written (a full disk, a folder that cannot be written)."""
 
 
+def _tensor_bytes(value) -> int:
+    import torch
+
+    if isinstance(value, torch.Tensor):
+        return value.numel() * value.element_size()
+    if isinstance(value, Mapping):
+        return sum(_tensor_bytes(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return sum(_tensor_bytes(v) for v in value)
+    return 0
+
+
+def _buffer_bytes(buffer) -> int:
+    """The bytes a replay buffer's dump writes: its storage at full capacity."""
+    if isinstance(getattr(buffer, "buffers", None), list):  # a population's buffers
+        return sum(_buffer_bytes(b) for b in buffer.buffers)
+    storage = getattr(getattr(buffer, "_storage", None), "_storage", None)
+    if storage is None:
+        return 0
+    try:
+        return int(storage.bytes()) if hasattr(storage, "bytes") else _tensor_bytes(storage)
+    except Exception:
+        return 0
+
+
+def expected_bytes(checkpoint: Checkpoint, exclude=()) -> int:
+    """About how many bytes a save of ``checkpoint`` writes (its tensors, plus room for JSON)."""
+    total = 0
+    for name, value in checkpoint.components.items():
+        if name in exclude:
+            continue
+        if hasattr(value, "_storage") or isinstance(getattr(value, "buffers", None), list):
+            total += _buffer_bytes(value)
+        elif callable(getattr(value, "state_dict", None)):
+            try:
+                total += _tensor_bytes(value.state_dict())
+            except Exception:
+                pass
+    return int(total * 1.1) + 2**20
+
+
+def _free_bytes(folder: Path) -> int | None:
+    """Free bytes of the file system ``folder`` is (or will be) on."""
+    for candidate in (folder, *folder.parents):
+        if candidate.exists():
+            try:
+                return shutil.disk_usage(candidate).free
+            except OSError:
+                return None
+    return None
+
+
 class VerifiedRunCheckpointer(RunCheckpointer):
     """TorchRL's :class:`~torchrl.checkpoint.RunCheckpointer` that verifies the checkpoint it
     resumes from before restoring anything (:class:`CheckpointDamaged` otherwise), and reports a
@@ -290,12 +342,24 @@ class VerifiedRunCheckpointer(RunCheckpointer):
         return restored
 
     def save(self, step: int, *, force: bool = False) -> Path | None:
+        where = self.rotation.directory if self.rotation is not None else None
+        kept = self.rotation.latest() if self.rotation is not None else None
+        kept_text = f"kept: {kept}" if kept else "no earlier checkpoint"
+        due = step != self._last_step if force else step - self._last_step >= self.interval
+        if where is not None and due:
+            # Tensors are written through mmap: on a full disk the write is a SIGBUS that kills
+            # the process, not an error. Check the room first.
+            needed, free = expected_bytes(self.checkpoint, self.exclude), _free_bytes(Path(where))
+            if free is not None and needed > free:
+                raise CheckpointNotWritten(
+                    f"could not write the checkpoint at {step} frames to {where}: No space left on device (it needs "
+                    f"about {needed / 2**20:.1f} MiB, {free / 2**20:.1f} MiB are free); {kept_text}")
         try:
             return super().save(step, force=force)
         except OSError as err:
-            where = self.rotation.directory if self.rotation is not None else "?"
             why = f"{err.strerror}: {err.filename}" if err.strerror and err.filename else (err.strerror or str(err))
-            raise CheckpointNotWritten(f"could not write the checkpoint at {step} frames to {where}: {why}") from err
+            raise CheckpointNotWritten(
+                f"could not write the checkpoint at {step} frames to {where or '?'}: {why}; {kept_text}") from err
 
 
 def make_checkpointer(

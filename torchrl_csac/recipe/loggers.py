@@ -11,7 +11,8 @@ from typing import Any
 
 from torchrl.record.loggers import Logger, TensorboardLogger, get_logger
 
-__all__ = ["LOGGERS", "make_logger", "PhaseTimer", "ResumedTensorboardLogger", "TrainingMetrics"]
+__all__ = ["LOGGERS", "LoggerNotWritten", "WriteGuardedLogger", "make_logger", "PhaseTimer", "ResumedTensorboardLogger",
+           "TrainingMetrics"]
 
 LOGGERS = ("tensorboard", "csv", "none")
 
@@ -39,10 +40,105 @@ def make_logger(
     if state_dict is not None:
         log_dir, exp_name = state_dict["log_dir"], state_dict["exp_name"]
     if resumed_at is not None and backend == "tensorboard":
-        return ResumedTensorboardLogger(exp_name=exp_name, log_dir=log_dir, purge_step=resumed_at + 1)
-    if resumed_at is not None and backend == "csv":
-        set_aside_csv_rows_after(Path(log_dir) / exp_name / "scalars", resumed_at)
-    return get_logger(backend, logger_name=log_dir, experiment_name=exp_name, state_dict=state_dict)
+        logger = ResumedTensorboardLogger(exp_name=exp_name, log_dir=log_dir, purge_step=resumed_at + 1)
+    else:
+        if resumed_at is not None and backend == "csv":
+            set_aside_csv_rows_after(Path(log_dir) / exp_name / "scalars", resumed_at)
+        logger = get_logger(backend, logger_name=log_dir, experiment_name=exp_name, state_dict=state_dict)
+    return WriteGuardedLogger(logger, backend=backend, folder=Path(log_dir) / exp_name)
+
+
+def _collector_error():
+    from torchrl_csac.recipe.collectors import CollectorWorkerError
+
+    return CollectorWorkerError
+
+
+class LoggerNotWritten(_collector_error()):
+    """A logger could not write its files (a full disk, a folder made read-only). The learner is
+    intact: the recipe checkpoints it before the run stops, as after a dead collector worker
+    (which is why this is that error's subclass)."""
+
+
+def _quiet_writer_thread_errors() -> None:
+    """TensorBoard writes in a thread: a full disk prints that thread's traceback, then the next
+    write raises the same error in the training loop, where :class:`WriteGuardedLogger` reports it
+    in one line. The thread's traceback is left out (once per process)."""
+    import threading
+
+    previous = threading.excepthook
+    if getattr(previous, "_quiets_tensorboard", False):
+        return
+
+    def hook(args):
+        if isinstance(args.exc_value, OSError) and type(args.thread).__name__ == "_AsyncWriterThread":
+            return
+        previous(args)
+
+    hook._quiets_tensorboard = True
+    threading.excepthook = hook
+
+
+class WriteGuardedLogger:
+    """A TorchRL logger whose failed writes (``OSError``: a full disk) raise
+    :class:`LoggerNotWritten`, one line naming the log folder, instead of an error without a path
+    after TensorBoard's writer-thread tracebacks. After that failure, the logger writes nothing
+    more (its ``close`` would fail the same way)."""
+
+    def __init__(self, logger: Logger, *, backend: str, folder: Path):
+        self.logger, self.backend, self.folder = logger, backend, folder
+        self.failed = False
+        if backend == "tensorboard":
+            _quiet_writer_thread_errors()
+
+    def __getattr__(self, name):
+        return getattr(self.logger, name)
+
+    def _guarded(self, method: str, *args, **kwargs):
+        if self.failed:
+            return None
+        try:
+            return getattr(self.logger, method)(*args, **kwargs)
+        except OSError as err:
+            self.failed = True
+            self._discard()
+            raise LoggerNotWritten(
+                f"logger={self.backend}: could not write to {self.folder}: {err.strerror or err}; the curves "
+                "logged before are kept there"
+            ) from None
+
+    def _discard(self) -> None:
+        """Close the logger's files now, dropping what cannot be written: closed at exit instead
+        (TorchRL's CSV experiment's ``__del__``), they would print the same error again."""
+        experiment = getattr(self.logger, "experiment", None)
+        files = getattr(experiment, "files", None)
+        for file in list(files.values()) if isinstance(files, dict) else ():
+            try:
+                file.close()
+            except OSError:
+                pass
+        if isinstance(files, dict):
+            files.clear()
+        if files is None and experiment is not None and callable(getattr(experiment, "close", None)):
+            try:
+                experiment.close()
+            except Exception:
+                pass
+
+    def log_scalar(self, *args, **kwargs):
+        return self._guarded("log_scalar", *args, **kwargs)
+
+    def log_metrics(self, *args, **kwargs):
+        return self._guarded("log_metrics", *args, **kwargs)
+
+    def log_hparams(self, *args, **kwargs):
+        return self._guarded("log_hparams", *args, **kwargs)
+
+    def log_histogram(self, *args, **kwargs):
+        return self._guarded("log_histogram", *args, **kwargs)
+
+    def close(self):
+        return self._guarded("close")
 
 
 class ResumedTensorboardLogger(TensorboardLogger):

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -10,10 +11,12 @@ from tensordict import TensorDict
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import PrioritizedSampler, RandomSampler
 
+from torchrl_csac.recipe.errors import RecipeError
 from torchrl_csac.samplers import EmphasizeRecentSampler
 from torchrl_csac.transforms import NStepTransform
 
-__all__ = ["STORAGES", "DataOnlyReplayBuffer", "prioritized_available", "make_replay_buffer"]
+__all__ = ["STORAGES", "DataOnlyReplayBuffer", "ReplayBufferNoSpace", "ReservedMemmapStorage", "prioritized_available",
+           "make_replay_buffer"]
 
 STORAGES = ("lazy_tensor", "lazy_memmap")
 
@@ -25,6 +28,44 @@ def prioritized_available() -> bool:
     except Exception:  # ImportError, or an undefined-symbol OSError/RuntimeError
         return False
     return True
+
+
+class ReplayBufferNoSpace(RecipeError):
+    """The memory-mapped replay buffer's files do not fit on their disk."""
+
+
+class ReservedMemmapStorage(LazyMemmapStorage):
+    """TorchRL's ``LazyMemmapStorage`` that reserves the disk space of its files
+    (``os.posix_fallocate``) as it creates them. TorchRL creates them sparse and writes through
+    ``mmap``, so a disk that fills up during training kills the process with SIGBUS; reserved,
+    a buffer that does not fit fails at once, in one line naming its folder."""
+
+    def _init_standard(self, data) -> None:
+        super()._init_standard(data)
+        files = sorted({str(t.filename) for t in self._storage.values(include_nested=True, leaves_only=True)
+                        if getattr(t, "filename", None)})
+        needed = sum(os.path.getsize(f) for f in files)
+        for name in files:
+            fd = os.open(name, os.O_RDWR)
+            try:
+                os.posix_fallocate(fd, 0, os.path.getsize(name))
+            except OSError as err:
+                raise ReplayBufferNoSpace(
+                    f"replay buffer: {err.strerror or err}: {self.scratch_dir} needs {needed / 2**20:.1f} MiB for "
+                    f"replay_buffer.size={self.max_size} ({_free_mib(self.scratch_dir)} MiB free): lower "
+                    "replay_buffer.size, free space there, or use replay_buffer=tensor (in memory)"
+                ) from None
+            finally:
+                os.close(fd)
+
+
+def _free_mib(folder) -> str:
+    import shutil
+
+    try:
+        return f"{shutil.disk_usage(folder).free / 2**20:.1f}"
+    except OSError:
+        return "?"
 
 
 class DataOnlyReplayBuffer(TensorDictReplayBuffer):
@@ -79,7 +120,7 @@ def make_replay_buffer(
     """
     size = int(rb_cfg["size"])
     if rb_cfg["storage"] == "lazy_memmap":
-        storage = LazyMemmapStorage(size, scratch_dir=str(Path(run_dir) / "replay_buffer"), device="cpu")
+        storage = ReservedMemmapStorage(size, scratch_dir=str(Path(run_dir) / "replay_buffer"), device="cpu")
     else:
         storage = LazyTensorStorage(size, device=device)
     if rb_cfg["prioritized"]:
