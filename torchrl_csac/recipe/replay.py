@@ -97,6 +97,8 @@ class DataOnlyReplayBuffer(TensorDictReplayBuffer):
             return None
         with open(saved, encoding="utf-8") as file:
             state = json.load(file)
+        if "version" not in state:  # saved without a prefetch state
+            return None
         queue = []
         for i, entry in enumerate(state.pop("entries", [])):
             loaded = TensorDict.load_memmap(Path(path) / "prefetch" / f"{i:04d}", allow_pickle=False)
