@@ -21,7 +21,8 @@ env:
 eval: {episodes: 5, every_frames: 5000}
 logger: {backend: tensorboard, every_frames: 1000, subdir: tb}
 loss: {alpha_init: 1.0, deactivate_vmap: null, fixed_alpha: false, gamma: 0.99, lmbda: 0.95, loss_function: l2,
-  max_alpha: null, min_alpha: null, num_qvalue_nets: 2, target_entropy: auto, target_update_eps: 0.995, value_estimator: td0}
+  max_alpha: null, min_alpha: null, num_qvalue_nets: 2, target_entropy: auto, target_entropy_per_action_dim: -1.0,
+  target_update_eps: 0.995, value_estimator: td0}
 network:
   activation: relu
   default_policy_scale: 1.0
