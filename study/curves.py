@@ -6,7 +6,7 @@ tag and evaluation: ``run`` (the run's row in ``runs.csv``, counting from 0), ``
 ``value``. ``expand`` writes the tool's ``curves.csv`` (env, algorithm, seed, run_dir, tag, step,
 value on every row) and ``runs.csv`` byte for byte as the tool wrote them::
 
-    python study/curves.py expand study/sets/main /tmp/main     # then --from-csv /tmp/main/curves.csv
+    python study/curves.py expand study/sets/main main_long   # then --from-csv main_long/curves.csv
     python study/curves.py compact <tool output folder> study/sets/<set>
 
 Values are TensorBoard's float32 scalars, stored by their shortest float32 text, which reads back

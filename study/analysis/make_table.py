@@ -7,14 +7,14 @@ markdown table with the published SAC reference beside them. The recipe's old de
 the set ``old_defaults`` (algorithm ``sac``), run with the same protocol. The raw folders are in
 the history (``study/runs.csv``)::
 
-    mkdir /tmp/raw && git archive <commit> benchmarks/sample_efficiency/runs | tar -x -C /tmp/raw
+    mkdir raw && git archive <commit> benchmarks/sample_efficiency/runs | tar -x -C raw
     # the sets tune, ere and n_steps have their own tables: their runs are left out here
     SKIP="--skip csac_tune csac_beta0.1_tune sac_ere csac_ere sac_nstep3 csac_nstep3"
-    python study/analysis/make_table.py --root /tmp/raw $SKIP > study/sets/sample_efficiency/results.md
+    python study/analysis/make_table.py --root raw $SKIP > study/sets/sample_efficiency/results.md
     # the same seeds in every row, at more points (a comparison of seed-matched arms), on the
     # variants run by then:
     SKIP="$SKIP csac_paper csac_qlr1e-3 sac_alpha0.2 sac_alpha0.7 td3_g099_qlr3e-4_50k td3_qlr1e-3_50k"
-    python study/analysis/make_table.py --root /tmp/raw $SKIP --seeds 0 1 2 --frames 20000 40000 50000 \
+    python study/analysis/make_table.py --root raw $SKIP --seeds 0 1 2 --frames 20000 40000 50000 \
         > study/sets/sample_efficiency/results_seeds0-2.md
 """
 from __future__ import annotations
