@@ -1,9 +1,31 @@
-"""The library (``torchrl_csac``) and the recipe's application (``torchrl_csac.recipe``) stay apart:
-the recipe uses the library, never the reverse."""
+"""Three audiences, dependencies pointing one way: the library (``torchrl_csac``) imports torch,
+torchrl and tensordict; the recipe's application (``torchrl_csac.recipe``, ``recipes/``) uses the
+library, never the reverse; neither imports the study (``study/``), which is not installed."""
 import ast
+import sys
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent.parent / "torchrl_csac"
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "torchrl_csac"
+#: What a library module may import when it is imported: the TorchRL stack and NumPy.
+LIBRARY_DEPENDENCIES = {"torch", "torchrl", "tensordict", "numpy", "torchrl_csac"}
+#: Env builders that need their extra (``pip install "torchrl_csac[robots]"``) at import.
+EXTRA_DEPENDENCIES = {"robots.py": {"gymnasium"}}
+
+
+def _library_modules() -> list[Path]:
+    return [p for p in PACKAGE.rglob("*.py") if "recipe" not in p.relative_to(PACKAGE).parts]
+
+
+def _top_level_imports(path: Path) -> set[str]:
+    """The distributions a module imports when it is imported (module-level, absolute imports)."""
+    roots = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.Import):
+            roots.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            roots.add(node.module.split(".")[0])
+    return roots - set(sys.stdlib_module_names)
 
 
 def _imported_modules(path: Path) -> set[str]:
@@ -17,8 +39,25 @@ def _imported_modules(path: Path) -> set[str]:
     return names
 
 
+def test_library_modules_import_only_torch_torchrl_tensordict_and_numpy():
+    offenders = {}
+    for path in _library_modules():
+        allowed = LIBRARY_DEPENDENCIES | EXTRA_DEPENDENCIES.get(path.name, set())
+        extra = _top_level_imports(path) - allowed
+        if extra:
+            offenders[str(path.relative_to(PACKAGE))] = sorted(extra)
+    assert not offenders
+
+
+def test_neither_library_nor_recipe_imports_the_study():
+    modules = [*PACKAGE.rglob("*.py"), *(ROOT / "recipes").rglob("*.py")]
+    offenders = {str(p.relative_to(ROOT)): sorted(m for m in _imported_modules(p) if m.split(".")[0] == "study")
+                 for p in modules}
+    assert not {k: v for k, v in offenders.items() if v}
+
+
 def test_library_modules_never_import_the_recipe():
-    library = [p for p in PACKAGE.rglob("*.py") if "recipe" not in p.relative_to(PACKAGE).parts]
+    library = _library_modules()
     assert library, "no library modules found"
     offenders = {
         str(p.relative_to(PACKAGE)): sorted(m for m in _imported_modules(p) if m.startswith("torchrl_csac.recipe"))
@@ -31,3 +70,9 @@ def test_the_layout_check_sees_a_recipe_import(tmp_path):
     module = tmp_path / "mod.py"
     module.write_text("def f():\n    from torchrl_csac.recipe.config import validate\n")
     assert "torchrl_csac.recipe.config" in _imported_modules(module)
+
+
+def test_the_dependency_check_sees_a_module_level_import_but_not_a_deferred_one(tmp_path):
+    module = tmp_path / "mod.py"
+    module.write_text("import hydra\nfrom torch import nn\n\ndef f():\n    import gymnasium\n")
+    assert _top_level_imports(module) == {"hydra", "torch"}

@@ -709,7 +709,7 @@ def test_the_nan_message_names_the_first_poisoned_update():
     from tensordict import TensorDict
 
     outs = [TensorDict({"loss_qvalue": torch.tensor(v)}, []) for v in (1.0, float("nan"), float("inf"))]
-    assert train_module()._first_non_finite(outs, 500, first_update=301) == "loss_qvalue=nan at frame 500 (update 302)"
+    assert train_module().first_non_finite(outs, 500, first_update=301) == "loss_qvalue=nan at frame 500 (update 302)"
 
 
 @pytest.mark.timeout(300)

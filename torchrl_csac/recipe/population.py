@@ -22,8 +22,56 @@ from torch import nn
 from torchrl_csac.recipe.loggers import TrainingMetrics, make_logger
 from torchrl_csac.recipe.replay import make_replay_buffer
 
+
+class Members:
+    """The runs one process trains: a single run (``count == 1``) or a population of ``count``
+    members, seeds ``seed`` ... ``seed + count - 1``. It picks, once, each component of the loop
+    for that count, so that the loop itself has one path: every batch has the member dim first
+    (``[K, T]``, K = 1 for a single run), evaluations and logged scalars are lists of K dicts.
+
+    A single run keeps its own components, not a population of one: TorchRL's ``SACLoss`` and
+    plain MLPs for ``loss=sac``, one replay buffer, its curves in the run folder."""
+
+    def __init__(self, count: int, seed: int) -> None:
+        self.count, self.seed = int(count), int(seed)
+
+    def split(self, batch: TensorDictBase) -> TensorDictBase:
+        """A collected batch as ``[K, T]`` (member, time)."""
+        return batch.reshape(self.count, -1)
+
+    def collector_config(self, collector_cfg: Mapping[str, Any]) -> Mapping[str, Any]:
+        """A population's collector steps its K envs together: K envs per worker, K times the frames."""
+        if self.count == 1:
+            return collector_cfg
+        return dict(collector_cfg, envs_per_worker=self.count,
+                    frames_per_batch=collector_cfg["frames_per_batch"] * self.count)
+
+    def replay_buffer(self, rb_cfg: Mapping[str, Any], **buffer_kwargs) -> MemberReplayBuffers:
+        return MemberReplayBuffers(rb_cfg, self.count, **buffer_kwargs)
+
+    def checkpointed(self, buffers: MemberReplayBuffers):
+        """What a checkpoint saves of the replay buffers: a single run's one buffer as it is."""
+        return buffers.buffers[0] if self.count == 1 else buffers
+
+    def metrics(self, *, per_member_outputs: bool) -> PopulationMetrics:
+        return PopulationMetrics(self.count, per_member_outputs=per_member_outputs and self.count > 1)
+
+    def evaluate(self, env, policy, *, episodes: int, max_steps: int) -> list[dict[str, float]]:
+        return evaluate_members(env, policy, members=self.count, episodes=episodes, max_steps=max_steps)
+
+    def logger(self, logger_cfg: Mapping[str, Any], run_dir: str | Path, cfg: Mapping[str, Any], *,
+               resumed_at: int | None) -> PopulationLogger:
+        """A single run logs into its run folder; each member of a population into its member
+        folder, next to that member's own config."""
+        if self.count == 1:
+            return PopulationLogger(logger_cfg, [Path(run_dir)], seed=self.seed, resumed_at=resumed_at)
+        dirs = member_dirs(run_dir, self.seed, self.count)
+        write_member_configs(cfg, dirs, run_dir)
+        return PopulationLogger(logger_cfg, dirs, seed=self.seed, resumed_at=resumed_at)
+
 __all__ = [
     "MemberReplayBuffers",
+    "Members",
     "PopulationLogger",
     "PopulationMetrics",
     "evaluate_members",
@@ -56,7 +104,15 @@ class MemberReplayBuffers:
             buffer.extend(rows)
 
     def sample(self) -> TensorDictBase:
+        """``[K, batch]``; a single run's buffer samples ``[batch]``, as the single-run loss reads it."""
+        if len(self.buffers) == 1:
+            return self.buffers[0].sample()
         return torch.stack([buffer.sample() for buffer in self.buffers])
+
+    def update_tensordict_priority(self, sample: TensorDictBase) -> None:
+        """Prioritized replay (single runs only: the config refuses it for a population)."""
+        (buffer,) = self.buffers
+        buffer.update_tensordict_priority(sample)
 
     def __len__(self) -> int:
         return min(len(buffer) for buffer in self.buffers)
@@ -173,11 +229,20 @@ class PopulationLogger:
             for k, d in enumerate(dirs)
         ]
 
+    @property
+    def active(self) -> bool:
+        """Whether anything is logged (``logger=none``: nothing)."""
+        return any(logger is not None for logger in self.loggers)
+
     def log_metrics(self, scalars, step: int) -> None:
         per_member = scalars if isinstance(scalars, list) else [scalars] * len(self.loggers)
         for logger, values in zip(self.loggers, per_member):
             if logger is not None and values:
                 logger.log_metrics(values, step=step)
+
+    def log(self, own: Sequence[Mapping[str, float]], shared: Mapping[str, float], *, step: int) -> None:
+        """Each member's own scalars, with the ones shared by all (timings, speed)."""
+        self.log_metrics([{**shared, **mine} for mine in own], step=step)
 
     def close(self) -> None:
         for logger in self.loggers:
