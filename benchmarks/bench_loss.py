@@ -20,6 +20,11 @@ is timed inside the update, not alone: alone, its weights and buffers stay hot i
 takes markedly less time than it can inside an update.
 
     python benchmarks/bench_loss.py [--repeats 15] [--updates 50] [--no-compile] [--no-discrete] [--no-continuous]
+    python benchmarks/bench_loss.py --bf16-only --repeats 3 --updates 3   # the precision rows alone
+
+``--bf16`` (or ``--bf16-only``) adds the precision rows: each loss's update with float32 networks
+and with bf16 ones (``torchrl_csac.modules.MixedPrecision`` around each MLP, as ``precision=bf16``
+builds them), side by side, with the fraction of the float32 and of the bf16 matmul rate each reaches.
 
 The discrete pair, DiscreteCSACLoss vs TorchRL's DiscreteSACLoss, follows at CartPole sizes (4
 observations, 2 actions; a categorical actor and a critic with one value per action, 2x256 ReLU
@@ -45,7 +50,7 @@ from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor, TanhNorm
 from torchrl.objectives import DiscreteSACLoss, SACLoss, SoftUpdate
 
 from torchrl_csac import CSACLoss, DiscreteCSACLoss
-from torchrl_csac.modules import OpaqueReLU
+from torchrl_csac.modules import MixedPrecision, OpaqueReLU, native_bf16
 from torchrl_csac.recipe.losses import compile_update
 
 N_OBS, N_ACT, BATCH, CELLS = 17, 6, 256, [256, 256]
@@ -53,10 +58,11 @@ RECIPE_COMPILE = {"mode": None, "cudagraphs": False, "module_guards": False}  # 
 warnings.filterwarnings("ignore", category=UserWarning)
 
 
-def make_networks(compiled: bool = False):
+def make_networks(compiled: bool = False, bf16: bool = False):
     relu = OpaqueReLU if compiled else nn.ReLU
+    wrap = MixedPrecision if bf16 else (lambda net: net)
     body = nn.Sequential(
-        MLP(N_OBS, 2 * N_ACT, num_cells=CELLS, activation_class=relu),
+        wrap(MLP(N_OBS, 2 * N_ACT, num_cells=CELLS, activation_class=relu)),
         NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),
     )
     low, high = -torch.ones(N_ACT), torch.ones(N_ACT)
@@ -65,7 +71,7 @@ def make_networks(compiled: bool = False):
         in_keys=["loc", "scale"], spec=Bounded(low, high, (N_ACT,)), distribution_class=TanhNormal,
         distribution_kwargs={"low": low, "high": high, "tanh_loc": False},
     )
-    qvalue = ValueOperator(MLP(N_OBS + N_ACT, 1, num_cells=CELLS, activation_class=relu),
+    qvalue = ValueOperator(wrap(MLP(N_OBS + N_ACT, 1, num_cells=CELLS, activation_class=relu)),
                            in_keys=["observation", "action"])
     return actor, qvalue
 
@@ -81,10 +87,10 @@ def make_batch():
 
 
 def make_update(loss_cls, compiled: bool, loop_critics: bool = False, module_guards: bool = False,
-                prior_pass: bool = False):
+                prior_pass: bool = False, bf16: bool = False):
     """One update of ``loss_cls``; with ``prior_pass``, plus CSAC's one unavoidable addition:
     a no-grad pass of a second actor network over the batch's states and next states."""
-    actor, qvalue = make_networks(compiled)
+    actor, qvalue = make_networks(compiled, bf16)
     prior_net = make_networks(compiled)[0].module[0].module
     loss = loss_cls(actor, qvalue, loss_function="l2", deactivate_vmap=loop_critics)
     return _timed_update(loss, prior_net if prior_pass else None, compiled, module_guards)
@@ -147,17 +153,17 @@ def update_flops(step, batch) -> int:
     return counter.get_total_flops()
 
 
-def matmul_rate(repeats: int = 20) -> float:
-    """Dense float32 matmul rate (FLOP/s) at the update's own sizes (batch 256 x 256 units)."""
-    a, b = torch.randn(BATCH, 256), torch.randn(256, 256)
-    for _ in range(10):
+def matmul_rate(dtype: torch.dtype = torch.float32, repeats: int = 20, rounds: int = 200) -> float:
+    """Dense matmul rate (FLOP/s) in ``dtype`` at the update's own sizes (batch 256 x 256 units)."""
+    a, b = torch.randn(BATCH, 256, dtype=dtype), torch.randn(256, 256, dtype=dtype)
+    for _ in range(3):
         a @ b
     rates = []
-    for _ in range(repeats):
+    for _ in range(repeats if rounds > 1 else 3):
         start = time.perf_counter()
-        for _ in range(200):
+        for _ in range(rounds):
             a @ b
-        rates.append(2 * BATCH * 256 * 256 * 200 / (time.perf_counter() - start))
+        rates.append(2 * BATCH * 256 * 256 * rounds / (time.perf_counter() - start))
     return statistics.median(rates)
 
 
@@ -168,9 +174,15 @@ def main():
     parser.add_argument("--no-compile", action="store_true")
     parser.add_argument("--no-discrete", action="store_true")
     parser.add_argument("--no-continuous", action="store_true", help="the discrete rows only")
+    parser.add_argument("--bf16", action="store_true", help="add the float32 vs bf16 precision rows")
+    parser.add_argument("--bf16-only", action="store_true", help="the precision rows only")
     args = parser.parse_args()
     print(f"torch {torch.__version__}, {platform.processor() or platform.machine()}, "
           f"{torch.get_num_threads()} default threads")
+    if args.bf16_only:
+        return precision_rows(args)
+    if args.bf16:
+        precision_rows(args)
     if not args.no_continuous:
         continuous_rows(args)
     if not args.no_discrete:
@@ -224,6 +236,35 @@ def continuous_rows(args) -> None:
           "+pass = a SAC update that also runs the prior's no-grad forward over [s; s']; "
           "floor = (SAC + pass) / SAC, CSAC/SAC if all else CSAC adds were free;\n"
           "compiled+g = compiled with Dynamo's guards on nn.Module state kept (compile.module_guards=true)")
+
+
+def precision_rows(args) -> None:
+    """Each loss's update on float32 and on bf16 networks, one thread, interleaved repeats."""
+    torch.set_num_threads(1)
+    batch = make_batch()
+    rates = {"fp32": matmul_rate(), "bf16": matmul_rate(torch.bfloat16, rounds=1)}
+    print(f"precision rows: 1 thread; matmul 256x256 {rates['fp32'] / 1e9:.1f} GFLOP/s fp32, "
+          f"{rates['bf16'] / 1e9:.1f} GFLOP/s bf16 (native bf16: {'yes' if native_bf16('cpu') else 'no'})")
+    print(f"{'mode':9s}{'loss':>6s}{'fp32 ms':>10s}{'bf16 ms':>10s}{'bf16 speed-up':>15s}"
+          f"{'fp32/fp32 bound':>17s}{'bf16/bf16 bound':>17s}{'bf16/fp32 bound':>17s}")
+    for mode, compiled in (("eager", False), ("compiled", True))[: 1 if args.no_compile else 2]:
+        for name, cls in (("SAC", SACLoss), ("CSAC", CSACLoss)):
+            torch._dynamo.reset()
+            updates = {p: make_update(cls, compiled, bf16=p == "bf16") for p in ("fp32", "bf16")}
+            flops = update_flops(updates["fp32"][1], batch)
+            for update, _ in updates.values():
+                time_updates(update, batch, 3 if compiled else 1)
+            times = {p: [] for p in updates}
+            for _ in range(args.repeats):
+                for p, (update, _) in updates.items():
+                    times[p].append(time_updates(update, batch, args.updates))
+            med = {p: statistics.median(t) for p, t in times.items()}
+            print(f"{mode:9s}{name:>6s}{med['fp32'] * 1e3:>10.2f}{med['bf16'] * 1e3:>10.2f}"
+                  f"{med['fp32'] / med['bf16']:>14.2f}x{flops / rates['fp32'] / med['fp32']:>17.0%}"
+                  f"{flops / rates['bf16'] / med['bf16']:>17.0%}{flops / rates['fp32'] / med['bf16']:>17.0%}",
+                  flush=True)
+    print(f"medians over {args.repeats} repeats of {args.updates} updates; "
+          "x bound = (update FLOPs / matmul rate) / time")
 
 
 D_OBS, D_ACT = 4, 2  # CartPole

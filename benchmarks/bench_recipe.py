@@ -11,7 +11,10 @@ MLPs, HalfCheetah-v4. Rows:
   process steps the env while the learner updates (two processes, so two cores in use; compare
   frames per CPU-second too);
 * ``sactrainer``: TorchRL's own config-based ``SACTrainer`` (ConfigStore entries, as in
-  ``sota-implementations/sac_trainer``) on the same sizes, ``loss@loss=sac`` and ``csac``.
+  ``sota-implementations/sac_trainer``) on the same sizes, ``loss@loss=sac`` and ``csac``;
+* ``--bf16`` adds ``recipe:<loss>:<mode>:bf16`` rows, the recipe with ``precision=bf16`` (bf16
+  matmuls, float32 parameters and loss arithmetic), measured over ``--bf16-frames`` frames in
+  batches of ``--bf16-batch`` (where bf16 is emulated, an update takes most of a second).
 
 Speeds are measured after the random warm-up (steady state). ``frames/CPU-s`` counts the CPU time
 of every process of a row (a recipe-async worker's over its whole run, per frame). The ``update``
@@ -42,7 +45,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "recipes"), str(ROOT / "benchmarks")]
 
 
 def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, threads: int, env: str,
-            collector: tuple[str, ...] = ()) -> dict:
+            collector: tuple[str, ...] = (), precision: str = "fp32") -> dict:
     from hydra import compose, initialize_config_dir
     from train import train
 
@@ -56,7 +59,7 @@ def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, thr
         f"total_frames={warmup + batch + frames}", f"collector.init_random_frames={warmup}",
         f"collector.frames_per_batch={batch}", f"replay_buffer.size={warmup + batch + frames}",
         "logger=none", "eval=none", "checkpoint.every_frames=0", "progress_bar=false",
-        f"threads={threads}", f"compile.enabled={str(compiled).lower()}", *collector,
+        f"threads={threads}", f"compile.enabled={str(compiled).lower()}", f"precision={precision}", *collector,
     ]
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
         cfg = validate(compose("config", overrides=overrides))
@@ -133,7 +136,7 @@ def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, e
 
 
 def _one(args) -> None:
-    kind, loss, mode = args.one.split(":")
+    kind, loss, mode, *precision = args.one.split(":")
     compiled = mode == "compiled"
     if kind == "plain":
         out = _plain(compiled, args.frames, args.warmup, args.threads, args.env)
@@ -141,10 +144,24 @@ def _one(args) -> None:
         # recipe-async: one MultiAsyncCollector worker process steps the env while the learner
         # updates (a second core; each process keeps the same torch thread count).
         collector = ("collector=multi_async", "collector.num_workers=1") if kind == "recipe-async" else ()
-        out = _recipe(loss, compiled, args.frames, args.warmup, args.batch, args.threads, args.env, collector)
+        out = _recipe(loss, compiled, args.frames, args.warmup, args.batch, args.threads, args.env, collector,
+                      *precision)
     else:
         out = _sactrainer(loss, args.frames, args.warmup, args.batch, args.threads, args.env)
     print("RESULT " + json.dumps(out))
+
+
+def matmul_rate(dtype, n: int = 2000) -> float:
+    """GFLOP/s of 256-sized dense matmuls in ``dtype``."""
+    import torch
+
+    a, b = torch.randn(256, 256, dtype=dtype), torch.randn(256, 256, dtype=dtype)
+    for _ in range(5):
+        a @ b
+    start = time.perf_counter()
+    for _ in range(n):
+        a @ b
+    return 2 * 256**3 * n / (time.perf_counter() - start) / 1e9
 
 
 def matmul_bound(env: str, threads: int) -> tuple[float, float, float]:
@@ -164,13 +181,7 @@ def matmul_bound(env: str, threads: int) -> tuple[float, float, float]:
     with FlopCounterMode(display=False) as counter:
         agent.update(*batch)
     flops = counter.get_total_flops()
-    a, b = torch.randn(256, 256), torch.randn(256, 256)
-    for _ in range(50):
-        a @ b
-    n, start = 2000, time.perf_counter()
-    for _ in range(n):
-        a @ b
-    rate = 2 * 256**3 * n / (time.perf_counter() - start)
+    rate = matmul_rate(torch.float32) * 1e9
     return rate / 1e9, flops, rate / flops
 
 
@@ -185,6 +196,9 @@ def main() -> None:
     parser.add_argument("--no-trainer", action="store_true", help="skip the SACTrainer rows")
     parser.add_argument("--no-async", action="store_true", help="skip the async-collector recipe rows")
     parser.add_argument("--repeats", type=int, default=2, help="rounds over all rows (best is reported)")
+    parser.add_argument("--bf16", action="store_true", help="add the precision=bf16 recipe rows")
+    parser.add_argument("--bf16-frames", type=int, default=100, help="measured frames of a bf16 row")
+    parser.add_argument("--bf16-batch", type=int, default=50, help="collector frames_per_batch of a bf16 row")
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
@@ -197,7 +211,12 @@ def main() -> None:
         rows += ["sactrainer:sac:eager", "sactrainer:csac:eager"]
     if not args.no_compile:
         rows += ["plain:sac:compiled", "recipe:sac:compiled", "recipe:csac:compiled"]
+    if args.bf16:
+        rows += [f"recipe:{loss}:{mode}:bf16" for mode in ("eager", "compiled")[:1 if args.no_compile else 2]
+                 for loss in ("sac", "csac")]
     import torch
+
+    from torchrl_csac.modules import native_bf16
 
     gflops, flops, bound = matmul_bound(args.env, args.threads)
     print(f"# bench_recipe: {args.env}, {args.frames} measured frames after {args.warmup} random ones, "
@@ -207,11 +226,16 @@ def main() -> None:
           f"load average at start {os.getloadavg()[0]:.1f}")
     print(f"# matmul 256x256x256: {gflops:.1f} GFLOP/s; one SAC update = {flops / 1e6:.1f} MFLOP "
           f"-> bound {bound:.0f} updates/s")
+    if args.bf16:
+        bf16_gflops = matmul_rate(torch.bfloat16, n=20)
+        print(f"# bf16 matmul 256x256x256: {bf16_gflops:.1f} GFLOP/s (native bf16: "
+              f"{'yes' if native_bf16('cpu') else 'no, emulated'}) -> bound {bf16_gflops * 1e9 / flops:.0f} updates/s")
     results: dict[str, dict] = {}
     for _ in range(args.repeats):  # interleaved rounds: drift in machine load hits every row
         for row in rows:
-            cmd = [sys.executable, __file__, "--one", row, "--env", args.env, "--frames", str(args.frames),
-                   "--warmup", str(args.warmup), "--batch", str(args.batch), "--threads", str(args.threads)]
+            frames, batch = (args.bf16_frames, args.bf16_batch) if row.endswith(":bf16") else (args.frames, args.batch)
+            cmd = [sys.executable, __file__, "--one", row, "--env", args.env, "--frames", str(frames),
+                   "--warmup", str(args.warmup), "--batch", str(batch), "--threads", str(args.threads)]
             start = time.perf_counter()
             proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tempfile.gettempdir())
             wall = time.perf_counter() - start
