@@ -6,6 +6,7 @@ with the same ``SoftUpdate``; only the objective differs.
 """
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -28,35 +29,34 @@ __all__ = [
 LOSSES = ("csac", "csac_paper", "sac", "td3", "discrete_csac", "discrete_sac")
 VALUE_ESTIMATORS = {"td0": ValueEstimators.TD0, "td1": ValueEstimators.TD1, "td_lambda": ValueEstimators.TDLambda}
 
-# Config keys of conf/loss/*.yaml that are constructor arguments, per loss.
-_SAC_KWARGS = (
-    "num_qvalue_nets",
-    "loss_function",
-    "alpha_init",
-    "min_alpha",
-    "max_alpha",
-    "fixed_alpha",
-    "target_entropy",
-    "deactivate_vmap",
-)
-_CSAC_KWARGS = _SAC_KWARGS + (
-    "beta",
-    "target_kl",
-    "prior_update",
-    "prior_tau",
-    "prior_period",
-    "kl_estimator",
-    "kl_prior_grad",
-)
-_DISCRETE_SAC_KWARGS = tuple(k for k in _SAC_KWARGS if k != "target_entropy") + (
-    "target_entropy", "target_entropy_weight")
-_DISCRETE_CSAC_KWARGS = _DISCRETE_SAC_KWARGS + ("beta", "target_kl", "prior_update", "prior_tau", "prior_period")
-_META_KWARGS = ("alpha_tuning", "meta_lr")  # CSACLoss's; loss=sac with alpha_tuning=meta is CSACLoss at beta=0
-_TD3_KWARGS = ("num_qvalue_nets", "loss_function", "policy_noise", "noise_clip", "deactivate_vmap")
+#: Keys of the loss group that the recipe itself uses (the value estimator, the target-critic
+#: updater, the per-action-dim entropy target, TD3's exploration noise and actor delay). Every
+#: other key of the group is a keyword argument of the loss class's constructor.
+RECIPE_LOSS_KEYS = frozenset({
+    "name", "gamma", "value_estimator", "lmbda", "n_steps", "target_update_eps", "target_entropy_per_action_dim",
+    "extra_kwargs", "exploration_noise", "policy_delay",
+})
 
 
-def _kwargs(loss_cfg: Mapping[str, Any], keys, action_spec=None) -> dict[str, Any]:
-    kwargs = {key: loss_cfg[key] for key in keys if key in loss_cfg}
+def constructor_keywords(cls: type) -> frozenset[str]:
+    """The keyword arguments ``cls(...)`` accepts: its ``__init__``'s, and, where that forwards
+    ``**kwargs``, its base class's (``CSACLoss`` -> ``SACLoss``)."""
+    names: set[str] = set()
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        params = inspect.signature(init).parameters.values()
+        names.update(p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
+        if not any(p.kind is p.VAR_KEYWORD for p in params):
+            break
+    return frozenset(names - {"self"})
+
+
+def _kwargs(loss_cfg: Mapping[str, Any], cls: type, action_spec=None) -> dict[str, Any]:
+    """The loss group's values that ``cls`` takes, as keyword arguments."""
+    accepted = constructor_keywords(cls)
+    kwargs = {key: value for key, value in loss_cfg.items() if key in accepted and key not in RECIPE_LOSS_KEYS}
     # target_entropy=auto: the recipe's per-action-dim target (SACLoss's own "auto" is -dim(A)).
     per_dim = loss_cfg.get("target_entropy_per_action_dim")
     if kwargs.get("target_entropy") == "auto" and per_dim is not None and action_spec is not None:
@@ -84,19 +84,19 @@ def make_loss(
     if name in ("csac", "csac_paper") or (name == "sac" and (members > 1 or meta_alpha)):
         from torchrl_csac import CSACLoss
 
-        kwargs = _kwargs(loss_cfg, (_SAC_KWARGS if name == "sac" else _CSAC_KWARGS) + _META_KWARGS, action_spec)
+        kwargs = _kwargs(loss_cfg, CSACLoss, action_spec)
         if name == "sac":
             kwargs.update(beta=0.0, compute_kl=False)
         if members > 1:
             kwargs["num_members"] = members
         loss = CSACLoss(actor, qvalue, delay_qvalue=True, **kwargs)
     elif name == "sac":
-        loss = SACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, _SAC_KWARGS, action_spec))
+        loss = SACLoss(actor, qvalue, delay_qvalue=True, **_kwargs(loss_cfg, SACLoss, action_spec))
     elif name in ("discrete_sac", "discrete_csac"):
         from torchrl_csac import DiscreteCSACLoss
 
-        kwargs = _kwargs(loss_cfg, _DISCRETE_CSAC_KWARGS if name == "discrete_csac" else _DISCRETE_SAC_KWARGS)
         cls = DiscreteCSACLoss if name == "discrete_csac" else DiscreteSACLoss
+        kwargs = _kwargs(loss_cfg, cls)
         loss = cls(actor, qvalue, action_space=action_spec, num_actions=action_spec.space.n, delay_qvalue=True,
                    **kwargs)
     elif name == "td3":
@@ -106,7 +106,7 @@ def make_loss(
             action_spec=action_spec,
             delay_actor=True,
             delay_qvalue=True,
-            **_kwargs(loss_cfg, _TD3_KWARGS),
+            **_kwargs(loss_cfg, TD3Loss),
         )
     else:  # validated before, kept for direct callers
         raise ValueError(f"loss.name={name!r}: allowed values are {', '.join(LOSSES)}")
