@@ -74,16 +74,22 @@ def _nets_and_loss(loss_name: str, members: int, precision: str, env):
     return loss
 
 
-@pytest.mark.parametrize("loss_name", ["csac", "sac", "td3"])
-@pytest.mark.parametrize("members", [1, 3])
-def test_bf16_losses_and_gradients_stay_float32_finite_and_close_to_float32(loss_name, members):
+def _env_and_rollout(members: int, steps: int):
+    """Pendulum for ``members`` (closed: it only sizes the networks) and ``steps`` random transitions of
+    each member, ``[K, steps]`` for a population and ``[steps]`` for a single run."""
     env = make_env(PENDULUM, num_envs=members)
     try:
         torch.manual_seed(1)
-        batch = env.rollout(64, break_when_any_done=False)
+        data = env.rollout(steps, break_when_any_done=False)
     finally:
         env.close()
-    batch = batch if members > 1 else batch.reshape(-1)
+    return env, data if members > 1 else data.reshape(-1)
+
+
+@pytest.mark.parametrize("loss_name", ["csac", "sac", "td3"])
+@pytest.mark.parametrize("members", [1, 3])
+def test_bf16_losses_and_gradients_stay_float32_finite_and_close_to_float32(loss_name, members):
+    env, batch = _env_and_rollout(members, 64)
     results = {}
     for precision in ("fp32", "bf16"):
         loss = _nets_and_loss(loss_name, members, precision, env)
@@ -159,13 +165,7 @@ def test_compiled_bf16_update_matches_eager_bf16(members):
     import torch._inductor.config as inductor_config
 
     make_update = train_module().make_update
-    env = make_env(PENDULUM, num_envs=members)
-    try:
-        torch.manual_seed(1)
-        data = env.rollout(200, break_when_any_done=False)
-    finally:
-        env.close()
-    data = data if members > 1 else data.reshape(-1)
+    env, data = _env_and_rollout(members, 200)
     cfg = validate(compose("env=pendulum", "loss=csac", f"population={members}", "compile.enabled=true"))
     updates = []
     for compiled in (False, True):
