@@ -26,14 +26,14 @@ from torchrl.collectors import BaseCollector, Collector, MultiAsyncCollector, Mu
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from torchrl_csac.recipe.envs import env_factory, make_env
-from torchrl_csac.recipe.errors import RecipeError
+from torchrl_csac.recipe.errors import LearnerIntact
 
 __all__ = ["COLLECTORS", "CollectorStopped", "CollectorWorkerError", "make_collector", "shutdown", "sync_weights"]
 
 COLLECTORS = ("single", "multi_sync", "multi_async", "ray")
 
 
-class CollectorWorkerError(RecipeError):
+class CollectorWorkerError(LearnerIntact):
     """A collector worker died, or sent nothing within the configured time."""
 
 

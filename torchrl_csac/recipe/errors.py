@@ -30,6 +30,12 @@ class RecipeError(RuntimeError):
     exit_status = 1
 
 
+class LearnerIntact(RecipeError):
+    """The run must stop, but the learner's state is sound (a collector worker or a logger
+    failed, not the update): the training loop checkpoints it before the error ends the run, so
+    that ``resume=`` continues from there."""
+
+
 class StartupError(RecipeError):
     """The run is refused before anything is trained or written (exit status 2)."""
 

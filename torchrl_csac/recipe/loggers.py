@@ -11,6 +11,8 @@ from typing import Any
 
 from torchrl.record.loggers import Logger, TensorboardLogger, get_logger
 
+from torchrl_csac.recipe.errors import LearnerIntact
+
 __all__ = ["LOGGERS", "LoggerNotWritten", "WriteGuardedLogger", "make_logger", "PhaseTimer", "ResumedTensorboardLogger",
            "TrainingMetrics"]
 
@@ -48,16 +50,9 @@ def make_logger(
     return WriteGuardedLogger(logger, backend=backend, folder=Path(log_dir) / exp_name)
 
 
-def _collector_error():
-    from torchrl_csac.recipe.collectors import CollectorWorkerError
-
-    return CollectorWorkerError
-
-
-class LoggerNotWritten(_collector_error()):
+class LoggerNotWritten(LearnerIntact):
     """A logger could not write its files (a full disk, a folder made read-only). The learner is
-    intact: the recipe checkpoints it before the run stops, as after a dead collector worker
-    (which is why this is that error's subclass)."""
+    intact: the recipe checkpoints it before the run stops."""
 
 
 def _quiet_writer_thread_errors() -> None:

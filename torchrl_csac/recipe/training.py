@@ -28,9 +28,9 @@ from torchrl.checkpoint import StopOnSignal
 
 from torchrl_csac.dynamics import make_frame_counter
 from torchrl_csac.recipe.checkpoint import make_checkpointer, read_run_state
-from torchrl_csac.recipe.collectors import CollectorWorkerError, make_collector, shutdown, sync_weights
+from torchrl_csac.recipe.collectors import make_collector, shutdown, sync_weights
 from torchrl_csac.recipe.envs import make_env
-from torchrl_csac.recipe.errors import RecipeError, command_line, one_line_errors, stopped_status
+from torchrl_csac.recipe.errors import LearnerIntact, RecipeError, command_line, one_line_errors, stopped_status
 from torchrl_csac.recipe.loggers import PhaseTimer
 from torchrl_csac.recipe.losses import (
     apply_learning_rates,
@@ -280,8 +280,9 @@ def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path
         if schedule.eval_every and stop_reason == "done" and run_state["eval_frame"] < run_state["frames"]:
             logger.log(evaluate(), {}, step=run_state["frames"])
         ckpt = checkpointer.save(run_state["frames"], force=True) if _params_finite(loss_module) else None
-    except CollectorWorkerError:
-        # The learner is intact: keep its latest state, so that `resume=` continues from here.
+    except LearnerIntact:
+        # A worker or a logger failed, not the update: keep the learner's latest state, so that
+        # `resume=` continues from here.
         failed = True
         if _params_finite(loss_module):
             checkpointer.save(run_state["frames"], force=True)
