@@ -1,10 +1,10 @@
 """Learning curves, a final-return table (mean ± std, IQM [95 % CI]) and a raw-curve CSV from runs.
 
-    python recipes/results.py outputs/ multirun/2026-01-01_00-00-00 --out benchmarks/results
-    python recipes/results.py multirun/ablation --group-by loss.prior_update --out benchmarks/ablation
-    python recipes/results.py --from-csv benchmarks/results/curves.csv --out benchmarks/results
-    python recipes/results.py --from-csv benchmarks/results/curves.csv new_runs/ --out benchmarks/results  # add runs
-    python recipes/results.py runs/ --max-frames 30000 --out benchmarks/ablation   # first 30k frames
+    python recipes/results.py outputs/ multirun/2026-01-01_00-00-00 --out my_results
+    python recipes/results.py multirun/ablation --group-by loss.prior_update --out my_ablation
+    python recipes/results.py --from-csv my_results/curves.csv --out my_results
+    python recipes/results.py --from-csv my_results/curves.csv new_runs/ --out my_results  # add runs
+    python recipes/results.py runs/ --max-frames 30000 --out my_ablation   # first 30k frames
 
 Run folders (``.hydra/config.yaml``) are found recursively; see docs/results.md for the outputs.
 """
@@ -28,7 +28,7 @@ from torchrl_csac.recipe.results import (
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("paths", nargs="*", help="run folders or sweep folders, searched recursively")
-    p.add_argument("--out", default="benchmarks/results", help="output folder (default: %(default)s)")
+    p.add_argument("--out", default="results", help="output folder (default: %(default)s)")
     p.add_argument("--from-csv", action="append", default=[], metavar="CSV",
                    help="a curves.csv written earlier, read instead of or together with run folders (repeatable)")
     p.add_argument("--last-k", type=int, default=5, help="final return = mean of the last K evaluations (default: 5)")
@@ -54,7 +54,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                         "--reach HalfCheetah-v4=3000 (repeatable)")
     p.add_argument("--reference", metavar="CSV",
                    help="a published curve drawn on the return plots (columns env, step, mean, std, seeds, label), "
-                        "e.g. benchmarks/reference/sac_simbav2_mujoco.csv")
+                        "e.g. study/analysis/reference/sac_simbav2_mujoco.csv")
     p.add_argument("--keep-duplicates", action="store_true",
                    help="keep every run sharing env/algorithm/seed (default: keep the longest one)")
     p.add_argument("--reps", type=int, default=50_000, help="bootstrap replications (default: %(default)s)")

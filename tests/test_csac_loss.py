@@ -123,6 +123,27 @@ def test_beta_zero_reproduces_sacloss_outputs_and_gradients_exactly(kl_estimator
             torch.testing.assert_close(b, a, rtol=0, atol=0)
 
 
+def test_beta_zero_without_the_kl_is_sacloss_exactly():
+    """What the recipe trains as ``loss=sac`` in a population (or with Meta-SAC): ``CSACLoss(beta=0,
+    compute_kl=False)``, which returns every SACLoss output and gradient bit for bit."""
+    actor, qvalue = make_actor(), make_qvalue()
+    sac = SACLoss(actor, qvalue, loss_function="l2")
+    csac = CSACLoss(actor, qvalue, beta=0.0, compute_kl=False, loss_function="l2")
+    csac.qvalue_network_params.data.copy_(sac.qvalue_network_params.data)
+    csac.target_qvalue_network_params.data.copy_(sac.target_qvalue_network_params.data)
+    for module in (sac, csac):
+        module.make_value_estimator(gamma=0.95)
+    batch = make_batch(16, done_every=5)
+    out_sac, out_csac = run_with_seed(sac, batch), run_with_seed(csac, batch)
+    assert set(out_sac.keys()) <= set(out_csac.keys())
+    for key in out_sac.keys():
+        torch.testing.assert_close(out_csac[key], out_sac[key], rtol=0, atol=0)
+    for key in LOSS_KEYS:
+        g_sac, g_csac = grads_of(out_sac[key], list(sac.parameters())), grads_of(out_csac[key], list(csac.parameters()))
+        for a, b in zip(g_sac, g_csac):
+            torch.testing.assert_close(b, a, rtol=0, atol=0)
+
+
 # ----------------------------------------------------------------------------- each term by hand
 @pytest.mark.parametrize("kl_estimator", ["exact", "sample"])
 def test_every_term_matches_an_independent_computation(kl_estimator):

@@ -38,7 +38,7 @@ def test_defaults_are_csac_on_halfcheetah_v4_with_the_usual_sac_hyperparameters(
 
 @pytest.mark.parametrize("loss", ["sac", "csac"])
 def test_sample_efficiency_defaults_are_pinned(loss):
-    """The defaults of docs/sample_efficiency.md: initial temperature 0.01, auto-tuned towards
+    """The defaults of study/docs/sample_efficiency.md: initial temperature 0.01, auto-tuned towards
     -dim(A)/2 (SACLoss's own: 1.0 and -dim(A)); gamma from the episode length (0.995 for
     HalfCheetah's 1000 steps); 1000-frame collection rounds (one update per frame);
     TorchRL's biased-softplus policy scale; 5000 random frames; 5 evaluation episodes; a critic

@@ -11,7 +11,7 @@ fields), algorithm = ``loss.name`` (plus ``field=value`` for each ``group_by`` f
 seed = ``seed``. The x axis is env frames: the recipe logs every scalar with ``step=frames``.
 
     runs = discover_runs(["outputs", "multirun"], group_by=["loss.beta"])
-    write_results(runs, "benchmarks/results", last_k=5)
+    write_results(runs, "my_results", last_k=5)
 
 or, from the CSV that ``write_results`` wrote, ``write_results(read_curves_csv(path), out)``.
 The command line is ``recipes/results.py``; docs/results.md explains every output.
@@ -454,7 +454,7 @@ def comparison_table(
 
 def read_reference_csv(path: str | Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, str]]:
     """A reference curve CSV (columns ``env, step, mean, std, seeds, label``, as
-    ``benchmarks/reference/make_reference.py`` writes it): env -> (steps, mean, std, label)."""
+    ``study/analysis/reference/make_reference.py`` writes it): env -> (steps, mean, std, label)."""
     rows: dict[str, list] = defaultdict(list)
     with open(path, newline="") as fh:
         for row in csv.DictReader(fh):

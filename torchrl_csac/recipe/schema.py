@@ -218,7 +218,7 @@ class LossConfig:
 
     name: str = key("", None, "the loss (set by the option; selects this schema)")
     gamma: Any = key("auto", _gamma, "discount; `auto`: 1 - 5 / env.max_episode_steps within [0.95, 0.995] (0.995 "
-                     "for 1000-step MuJoCo episodes; docs/sample_efficiency.md)")
+                     "for 1000-step MuJoCo episodes; study/docs/sample_efficiency.md)")
     value_estimator: str = key("td0", one_of(*VALUE_ESTIMATORS), "return estimate of the critic target")
     lmbda: float = key(0.95, number(0.0, 1.0), "λ of `td_lambda`")
     n_steps: int = key(1, integer(1), "n-step returns through `torchrl_csac.transforms.NStepTransform` in the "
@@ -235,7 +235,7 @@ class LossConfig:
 @dataclass
 class _TemperatureKeys:
     alpha_init: float = key(0.01, number(0.0, lo_open=True), "initial temperature α (`SACLoss`'s own "
-                            "default is 1.0; docs/sample_efficiency.md)")
+                            "default is 1.0; study/docs/sample_efficiency.md)")
     min_alpha: float | None = key(None, optional(number(0.0)), "lower bound of α")
     max_alpha: float | None = key(None, optional(number(0.0, lo_open=True)), "upper bound of α")
     fixed_alpha: bool = key(False, boolean, "keep α at `alpha_init`")
