@@ -58,7 +58,9 @@ def _recipe_config(loss_name: str, members: int, compiled: bool, precision: str 
     from train import CONF_DIR
 
     from torchrl_csac.recipe.config import validate
+    from torchrl_csac.recipe.schema import register
 
+    register()  # conf/ composes from the schema's defaults
     overrides = [f"loss={loss_name}", f"population={members}", "env=halfcheetah", f"compile.enabled={compiled}",
                  f"precision={precision}"]
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
