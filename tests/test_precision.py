@@ -25,10 +25,11 @@ PENDULUM = {"task": "Pendulum", "version": "v1", "max_episode_steps": 200, "kwar
 NET = {"hidden_sizes": [64, 64], "activation": "relu", "default_policy_scale": 1.0, "scale_lb": 1e-4}
 
 #: bf16 keeps 8 bits of mantissa (a relative rounding of 2^-9 per value); through two hidden layers
-#: and the losses' sums the outputs of these small networks differ from float32 by about 1 %.
+#: and the losses' sums the outputs of these small networks differ from float32 by about 1 %, and
+#: the gradients of the actor's output layer, the smallest, by up to about 15 % of their norm.
 #: Tolerances: each loss output within 5 % (relative) or 0.05 (absolute), each parameter's gradient
-#: within 15 % of the float32 gradient's norm.
-OUTPUT_RTOL, OUTPUT_ATOL, GRAD_RTOL = 5e-2, 5e-2, 0.15
+#: within 25 % of the float32 gradient's norm.
+OUTPUT_RTOL, OUTPUT_ATOL, GRAD_RTOL = 5e-2, 5e-2, 0.25
 
 
 def _relative_error(a: torch.Tensor, b: torch.Tensor) -> float:
@@ -77,7 +78,7 @@ def _nets_and_loss(loss_name: str, members: int, precision: str, env):
 def _env_and_rollout(members: int, steps: int):
     """Pendulum for ``members`` (closed: it only sizes the networks) and ``steps`` random transitions of
     each member, ``[K, steps]`` for a population and ``[steps]`` for a single run."""
-    env = make_env(PENDULUM, num_envs=members)
+    env = make_env(PENDULUM, num_envs=members, seed=1)
     try:
         torch.manual_seed(1)
         data = env.rollout(steps, break_when_any_done=False)

@@ -23,7 +23,7 @@ from torchrl_csac.recipe.schema import (
     section_schema,
 )
 
-__all__ = ["ConfigError", "validate"]
+__all__ = ["ConfigError", "check", "resolve_auto", "validate"]
 
 
 class ConfigError(ValueError):
@@ -122,7 +122,8 @@ def _check_frame_budget(total: int, warmup: int, resumed: int) -> None:
 
 
 def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
-    """Check a recipe config; return it as a plain resolved ``dict``.
+    """Check a recipe config, then resolve its ``auto`` values (:func:`resolve_auto`); return it as
+    a plain ``dict``.
 
     ``resumed_frames``: the frames a resumed run's checkpoint has collected (``total_frames``
     must exceed them).
@@ -139,6 +140,15 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
             raise ConfigError(f"config does not resolve: {str(err).splitlines()[0]}") from None
     cfg = dict(cfg)
     cfg.pop("hydra", None)
+    check(cfg, resumed_frames=resumed_frames)
+    resolve_auto(cfg)
+    _check_resolved(cfg)
+    return cfg
+
+
+def check(cfg: dict[str, Any], *, resumed_frames: int = 0) -> None:
+    """Check every value of a plain recipe config as given (``auto`` values included), and the
+    rules between values. Raises :class:`ConfigError` in one line."""
     loss = cfg.get("loss")
     if not isinstance(loss, Mapping):
         raise ConfigError(
@@ -224,24 +234,6 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         _fail("population", cfg["population"], f"1 with loss={loss_cfg['name']} (populations are continuous-action)")
     _check_population(cfg)
     _check_frame_budget(cfg["total_frames"], col["init_random_frames"], resumed_frames)
-    if loss_cfg["gamma"] == "auto":
-        from torchrl_csac.recipe.schema import auto_gamma
-
-        loss_cfg["gamma"] = auto_gamma(cfg["env"]["max_episode_steps"])
-    if cfg["precision"] == "auto":
-        from torchrl_csac.modules import native_bf16
-
-        cfg["precision"] = "bf16" if native_bf16(cfg["device"]) else "fp32"
-    if cfg["compile"]["enabled"] == "auto":
-        learning_frames = cfg["total_frames"] - cfg["collector"]["init_random_frames"]
-        cfg["compile"]["enabled"] = learning_frames >= AUTO_COMPILE_MIN_FRAMES
-    # TorchRL's critic loop (deactivate_vmap) re-registers TensorDict pytree nodes on every call,
-    # which fails a torch.compile guard: the compiled update would recompile at every step.
-    if loss_cfg["deactivate_vmap"] is None:
-        loss_cfg["deactivate_vmap"] = not cfg["compile"]["enabled"]
-    elif loss_cfg["deactivate_vmap"] and cfg["compile"]["enabled"]:
-        _fail("loss.deactivate_vmap", True,
-              "false or null with compile.enabled=true (TorchRL's critic loop recompiles the update at every step)")
     if cfg["compile"]["cudagraphs"] and not str(cfg["device"]).startswith("cuda"):
         _fail("compile.cudagraphs", True, "false unless device=cuda")
     if cfg["device"].startswith("cuda"):
@@ -259,7 +251,7 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         module, package = _ROBOT_PACKAGES[builder]
         if importlib.util.find_spec(module) is None:
             _fail("env.builder", builder, f"an installed {package}: pip install -e '.[robots]'")
-        return cfg
+        return
     shift = cfg["env"]["shift"]
     if shift["at_frames"] is not None:
         from torchrl_csac.recipe.envs import MUJOCO_TASKS
@@ -275,7 +267,37 @@ def validate(cfg: Any, *, resumed_frames: int = 0) -> dict[str, Any]:
         hint = f"one of {', '.join(sorted(close))}" if close else "a registered gymnasium id (task-version)"
         raise ConfigError(f"env.task/env.version={env_name!r} is not a gymnasium environment: expected {hint}")
     _check_action_space(env_name, loss_cfg["name"], cfg["env"].get("kwargs") or {})
-    return cfg
+
+
+
+
+def resolve_auto(cfg: dict[str, Any]) -> None:
+    """Replace the ``auto`` values of a checked config by what they mean for this run and machine:
+    ``loss.gamma`` from the episode length, ``precision`` from the hardware, ``compile.enabled``
+    from the learning frames, and ``loss.deactivate_vmap=null`` from the compile choice."""
+    loss_cfg = cfg["loss"]
+    if loss_cfg["gamma"] == "auto":
+        from torchrl_csac.recipe.schema import auto_gamma
+
+        loss_cfg["gamma"] = auto_gamma(cfg["env"]["max_episode_steps"])
+    if cfg["precision"] == "auto":
+        from torchrl_csac.modules import native_bf16
+
+        cfg["precision"] = "bf16" if native_bf16(cfg["device"]) else "fp32"
+    if cfg["compile"]["enabled"] == "auto":
+        learning_frames = cfg["total_frames"] - cfg["collector"]["init_random_frames"]
+        cfg["compile"]["enabled"] = learning_frames >= AUTO_COMPILE_MIN_FRAMES
+    # TorchRL's critic loop (deactivate_vmap) re-registers TensorDict pytree nodes on every call,
+    # which fails a torch.compile guard: the compiled update would recompile at every step.
+    if loss_cfg["deactivate_vmap"] is None:
+        loss_cfg["deactivate_vmap"] = not cfg["compile"]["enabled"]
+
+
+def _check_resolved(cfg: dict[str, Any]) -> None:
+    """The rules that read resolved values."""
+    if cfg["loss"]["deactivate_vmap"] and cfg["compile"]["enabled"]:
+        _fail("loss.deactivate_vmap", True,
+              "false or null with compile.enabled=true (TorchRL's critic loop recompiles the update at every step)")
 
 
 def _check_action_space(env_name: str, loss_name: str, env_kwargs: Mapping[str, Any]) -> None:
