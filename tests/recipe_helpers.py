@@ -47,6 +47,16 @@ def run_train(run_dir: Path, *overrides: str, timeout: float = 240, check: bool 
     return proc
 
 
+def load_script(path: str | Path):
+    """A script of the repository (``recipes/evaluate.py``, ``study/analysis/<name>.py``) as a module."""
+    name = Path(path).stem
+    spec = importlib.util.spec_from_file_location(name, ROOT / path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # where a dataclass of the script looks its module up
+    spec.loader.exec_module(module)
+    return module
+
+
 def train_module():
     """``recipes/train.py`` as a module, imported once from its file (``recipes`` is no package)."""
     if "train" not in sys.modules:

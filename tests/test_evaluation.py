@@ -2,13 +2,10 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
-import sys
-from pathlib import Path
 
 import pytest
 import torch
-from recipe_helpers import ROOT, TINY, train_in_process
+from recipe_helpers import TINY, load_script, train_in_process
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_csac.recipe.checkpoint import load_run
@@ -24,16 +21,6 @@ def population_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("pop") / "run"
     train_in_process(run, *TINY, "loss=csac", "population=2", "seed=3")
     return run
-
-
-def _load_script(path):
-    """A script of the repository (``recipes/evaluate.py``) as a module."""
-    name = Path(path).stem
-    spec = importlib.util.spec_from_file_location(name, ROOT / path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # where a dataclass of the script looks its module up
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_each_member_and_action_gets_a_row_with_its_training_seed_and_frames(population_run):
@@ -86,7 +73,7 @@ def test_paired_summary_reports_the_members_mode_minus_mean_difference():
 
 def test_command_line_writes_a_row_per_member_and_action_and_prints_the_table(population_run, tmp_path, capsys):
     out = tmp_path / "eval.csv"
-    evaluate = _load_script("recipes/evaluate.py")
+    evaluate = load_script("recipes/evaluate.py")
     status = evaluate.main([str(population_run / "checkpoints"), "--episodes", "1", "--csv", str(out)])
     assert status == 0
     with open(out) as f:
@@ -97,5 +84,5 @@ def test_command_line_writes_a_row_per_member_and_action_and_prints_the_table(po
 
 
 def test_command_line_names_a_missing_checkpoint_and_exits_2(tmp_path, capsys):
-    assert _load_script("recipes/evaluate.py").main([str(tmp_path / "nowhere")]) == 2
+    assert load_script("recipes/evaluate.py").main([str(tmp_path / "nowhere")]) == 2
     assert capsys.readouterr().err.startswith("error: ")

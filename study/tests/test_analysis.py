@@ -2,24 +2,9 @@
 return read from evaluation curves (``study/analysis/``)."""
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 import torch
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _load_script(path):
-    """A script of the repository as a module."""
-    name = Path(path).stem
-    spec = importlib.util.spec_from_file_location(name, ROOT / path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # where a dataclass of the script looks its module up
-    spec.loader.exec_module(module)
-    return module
+from recipe_helpers import load_script
 
 
 def _fixed_action_policy(dims, value=0.5):
@@ -31,7 +16,7 @@ def _fixed_action_policy(dims, value=0.5):
 
 
 def test_reward_parts_add_up_to_the_return_and_repeat_on_the_same_seeds():
-    play = _load_script("study/analysis/reward_parts.py").play
+    play = load_script("study/analysis/reward_parts.py").play
     rows = play(_fixed_action_policy(6), "HalfCheetah-v4", 2, episodes=2, seed=0, max_steps=50)
     assert len(rows) == 2
     for row in rows:
@@ -42,9 +27,9 @@ def test_reward_parts_add_up_to_the_return_and_repeat_on_the_same_seeds():
 
 
 def test_survival_split_recovers_the_distance_of_a_hopper_rollout_from_its_return_and_length():
-    script = _load_script("study/analysis/survival_split.py")
+    script = load_script("study/analysis/survival_split.py")
     # A fixed push topples the hopper: the episode ends on a fall, and the last step is paid too.
-    play = _load_script("study/analysis/reward_parts.py").play
+    play = load_script("study/analysis/reward_parts.py").play
     (row,) = play(_fixed_action_policy(3), "Hopper-v4", 1, episodes=1, seed=0, max_steps=1000)
     assert row["length"] < 1000
     split = script.RewardTerms.of("Hopper-v4").split(row["return"], row["length"])
@@ -59,11 +44,11 @@ def test_survival_split_recovers_the_distance_of_a_hopper_rollout_from_its_retur
                                               ("Hopper-v4", {"terminate_when_unhealthy": False})])
 def test_survival_split_refuses_a_task_without_a_bounded_survival_bonus(env_name, kwargs):
     with pytest.raises(ValueError, match=f"{env_name}: the survival split needs"):
-        _load_script("study/analysis/survival_split.py").RewardTerms.of(env_name, **kwargs)
+        load_script("study/analysis/survival_split.py").RewardTerms.of(env_name, **kwargs)
 
 
 def test_survival_split_uses_the_reward_weights_a_run_gave_gymnasium():
-    terms = _load_script("study/analysis/survival_split.py").RewardTerms.of("Walker2d-v4", healthy_reward=2.0)
+    terms = load_script("study/analysis/survival_split.py").RewardTerms.of("Walker2d-v4", healthy_reward=2.0)
     assert terms.split(3000.0, 1000.0)["survival"] == 2000.0
 
 
@@ -72,7 +57,7 @@ def test_survival_split_reads_return_and_length_from_run_folders(tmp_path, capsy
 
     for seed, final in ((0, 1800.0), (1, 2200.0)):  # make_run logs a length of 1000 at every evaluation
         make_run(tmp_path / f"s{seed}", task="Hopper", loss="sac", seed=seed, returns=[500.0, final, final, final])
-    _load_script("study/analysis/survival_split.py").main([str(tmp_path), "--last-k", "3"])
+    load_script("study/analysis/survival_split.py").main([str(tmp_path), "--last-k", "3"])
     row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("| Hopper-v4"))
     cells = [cell.strip() for cell in row.strip("|").split("|")]
     assert cells[1:7] == ["sac", "2", "2000 ± 283", "1000", "1000", "1000–1003"]
