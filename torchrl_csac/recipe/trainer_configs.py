@@ -1,6 +1,6 @@
 """``loss=csac`` for TorchRL's config-based trainers (``torchrl.trainers.algorithms.configs``).
 
-Importing this module adds :class:`CSACLossConfig` to the ``loss`` group of Hydra's ConfigStore,
+Importing this module adds :class:`CSACTrainerLossConfig` to the ``loss`` group of Hydra's ConfigStore,
 next to TorchRL's ``sac``, ``td3``, ... entries. A user of TorchRL's config-only SAC recipe
 (``sota-implementations/sac_trainer``) then gets CSAC by importing this module and switching the
 loss: ``loss@loss: csac`` in the defaults list, or ``loss@loss=csac`` on the command line; every
@@ -16,11 +16,11 @@ from torchrl.trainers.algorithms.configs.objectives import SACLossConfig
 
 from torchrl_csac.objectives.csac import CSACLoss
 
-__all__ = ["CSACLossConfig", "register_configs"]
+__all__ = ["CSACTrainerLossConfig", "register_configs"]
 
 
 def _make_csac_loss(*args, **kwargs):
-    """Factory behind ``CSACLossConfig`` (mirrors TorchRL's ``_make_sac_loss``)."""
+    """Factory behind ``CSACTrainerLossConfig`` (mirrors TorchRL's ``_make_sac_loss``)."""
     gamma = kwargs.pop("gamma", None)
     for key in ("discrete", "action_space", "num_actions", "target_entropy_weight"):
         kwargs.pop(key, None)
@@ -41,7 +41,7 @@ _DEFAULTS = {name: p.default for name, p in inspect.signature(CSACLoss.__init__)
 
 
 @dataclass
-class CSACLossConfig(SACLossConfig):
+class CSACTrainerLossConfig(SACLossConfig):
     """Hydra config for :class:`torchrl_csac.CSACLoss`: every ``SACLoss`` field plus CSAC's, with
     ``CSACLoss``'s defaults."""
 
@@ -57,11 +57,11 @@ class CSACLossConfig(SACLossConfig):
 
 
 def register_configs() -> None:
-    """Store ``CSACLossConfig`` as ``loss/csac`` in Hydra's ConfigStore (idempotent)."""
+    """Store ``CSACTrainerLossConfig`` as ``loss/csac`` in Hydra's ConfigStore (idempotent)."""
     import torchrl.trainers.algorithms.configs  # noqa: F401  (fills the store first)
     from hydra.core.config_store import ConfigStore
 
-    ConfigStore.instance().store(group="loss", name="csac", node=CSACLossConfig)
+    ConfigStore.instance().store(group="loss", name="csac", node=CSACTrainerLossConfig)
 
 
 register_configs()
