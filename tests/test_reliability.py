@@ -633,7 +633,7 @@ def test_a_checkpoint_that_cannot_be_written_stops_the_run_in_one_line(tmp_path)
     proc = _cli(run, *TINY)
     assert proc.returncode == 1
     assert _one_error(proc) == (f"error: could not write the checkpoint at 200 frames to {run / 'checkpoints'}: "
-                                f"File exists: {run / 'checkpoints'}")
+                                f"File exists: {run / 'checkpoints'}; no earlier checkpoint")
 
 
 @pytest.mark.slow

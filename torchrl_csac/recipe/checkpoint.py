@@ -343,8 +343,6 @@ class VerifiedRunCheckpointer(RunCheckpointer):
 
     def save(self, step: int, *, force: bool = False) -> Path | None:
         where = self.rotation.directory if self.rotation is not None else None
-        kept = self.rotation.latest() if self.rotation is not None else None
-        kept_text = f"kept: {kept}" if kept else "no earlier checkpoint"
         due = step != self._last_step if force else step - self._last_step >= self.interval
         if where is not None and due:
             # Tensors are written through mmap: on a full disk the write is a SIGBUS that kills
@@ -353,13 +351,21 @@ class VerifiedRunCheckpointer(RunCheckpointer):
             if free is not None and needed > free:
                 raise CheckpointNotWritten(
                     f"could not write the checkpoint at {step} frames to {where}: No space left on device (it needs "
-                    f"about {needed / 2**20:.1f} MiB, {free / 2**20:.1f} MiB are free); {kept_text}")
+                    f"about {needed / 2**20:.1f} MiB, {free / 2**20:.1f} MiB are free); {self._kept()}")
         try:
             return super().save(step, force=force)
         except OSError as err:
             why = f"{err.strerror}: {err.filename}" if err.strerror and err.filename else (err.strerror or str(err))
             raise CheckpointNotWritten(
-                f"could not write the checkpoint at {step} frames to {where or '?'}: {why}; {kept_text}") from err
+                f"could not write the checkpoint at {step} frames to {where or '?'}: {why}; {self._kept()}") from err
+
+    def _kept(self) -> str:
+        """What a failed save leaves: the newest checkpoint written before it, if any can be read."""
+        try:
+            kept = self.rotation.latest() if self.rotation is not None else None
+        except OSError:  # the checkpoints folder is not a folder, or cannot be listed
+            kept = None
+        return f"kept: {kept}" if kept else "no earlier checkpoint"
 
 
 def make_checkpointer(
