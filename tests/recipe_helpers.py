@@ -47,6 +47,12 @@ def run_train(run_dir: Path, *overrides: str, timeout: float = 240, check: bool 
     return proc
 
 
+def collector_workers(pid: int) -> list[int]:
+    """The PIDs of a run's collector worker processes (the spawned children of process ``pid``)."""
+    out = subprocess.run(["pgrep", "-P", str(pid), "-f", "spawn_main"], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
 def load_script(path: str | Path):
     """A script of the repository (``recipes/evaluate.py``, ``study/analysis/<name>.py``) as a module."""
     name = Path(path).stem

@@ -30,7 +30,18 @@ from pathlib import Path
 import pytest
 import torch
 from omegaconf import OmegaConf
-from recipe_helpers import CONF, TINY, TRAIN, compose, csv_scalar, env, run_train, train_in_process, train_module
+from recipe_helpers import (
+    CONF,
+    TINY,
+    TRAIN,
+    collector_workers,
+    compose,
+    csv_scalar,
+    env,
+    run_train,
+    train_in_process,
+    train_module,
+)
 from torchrl.checkpoint import Checkpoint
 
 from torchrl_csac.recipe.checkpoint import (
@@ -413,8 +424,7 @@ def test_a_killed_collector_worker_stops_the_run_naming_it_after_a_checkpoint(tm
     run = tmp_path / "run"
     proc = _start(run, f"collector={collector}", "checkpoint.every_frames=200")
     try:
-        workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(proc.pid), "-f", "spawn_main"],
-                                                  capture_output=True, text=True).stdout.split()]
+        workers = collector_workers(proc.pid)
         assert len(workers) == 2, workers
         os.kill(workers[-1], signal.SIGKILL)
         stdout, stderr = proc.communicate(timeout=120)

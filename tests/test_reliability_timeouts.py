@@ -11,7 +11,7 @@ import sys
 import time
 
 import pytest
-from recipe_helpers import TINY, TRAIN, env
+from recipe_helpers import TINY, TRAIN, collector_workers, env
 from test_reliability import _kill, _one_error, _start
 
 from torchrl_csac.recipe.checkpoint import read_run_state
@@ -79,8 +79,7 @@ def test_a_stopped_multi_sync_worker_stops_the_run_naming_it_after_a_checkpoint(
     proc = _start(run, "collector=multi_sync", "collector.timeout_s=10", "checkpoint.every_frames=200")
     workers = []
     try:
-        workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(proc.pid), "-f", "spawn_main"],
-                                                  capture_output=True, text=True).stdout.split()]
+        workers = collector_workers(proc.pid)
         assert len(workers) == 2, workers
         os.kill(workers[-1], signal.SIGSTOP)
         _, stderr = proc.communicate(timeout=180)

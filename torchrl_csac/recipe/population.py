@@ -218,8 +218,8 @@ class PopulationMetrics:
 
 
 class PopulationLogger:
-    """K loggers, one per member folder. ``log_metrics`` takes a list of K dicts (the members'
-    own scalars) or one dict (shared by all: timings, frames per second)."""
+    """K loggers, one per member folder (one, in the run folder, for a single run). ``log`` takes
+    the K members' own scalars and the ones shared by all (timings, frames per second)."""
 
     def __init__(self, logger_cfg: Mapping[str, Any], dirs: Sequence[Path], *, seed: int,
                  resumed_at: int | None = None):
@@ -234,15 +234,12 @@ class PopulationLogger:
         """Whether anything is logged (``logger=none``: nothing)."""
         return any(logger is not None for logger in self.loggers)
 
-    def log_metrics(self, scalars, step: int) -> None:
-        per_member = scalars if isinstance(scalars, list) else [scalars] * len(self.loggers)
-        for logger, values in zip(self.loggers, per_member):
-            if logger is not None and values:
-                logger.log_metrics(values, step=step)
-
     def log(self, own: Sequence[Mapping[str, float]], shared: Mapping[str, float], *, step: int) -> None:
         """Each member's own scalars, with the ones shared by all (timings, speed)."""
-        self.log_metrics([{**shared, **mine} for mine in own], step=step)
+        for logger, mine in zip(self.loggers, own):
+            values = {**shared, **mine}
+            if logger is not None and values:
+                logger.log_metrics(values, step=step)
 
     def close(self) -> None:
         for logger in self.loggers:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import csv
 import math
-import re
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -364,15 +363,13 @@ def summary_markdown(
     return "\n".join(lines)
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9.-]+", "_", str(text)).strip("_")
-
-
 def plot_heatmaps(rows: Sequence[Mapping[str, Any]], out_dir: str | Path, *, body: str | None = None) -> list[Path]:
     """One PNG per arm (env, checkpoint budget, algorithm): the mean return over its members and
     episodes at each grid point, friction scale across, mass scale up; the arms of one env and
     budget share one colour scale. A grid with one mass scale is a single row."""
     import matplotlib
+
+    from torchrl_csac.recipe.results import _slug  # the file names the results tool gives its figures
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
