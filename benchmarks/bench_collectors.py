@@ -45,8 +45,7 @@ def _measure(kind: str, workers: int, frames_per_batch: int, batches: int, repea
     from hydra import compose, initialize_config_dir
 
     from torchrl_csac.recipe.collectors import make_collector, sync_weights
-    from torchrl_csac.recipe.config import validate
-    from torchrl_csac.recipe.schema import register
+    from torchrl_csac.recipe.config import register, validate
 
     register()
     from torchrl_csac.recipe.envs import make_env

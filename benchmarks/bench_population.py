@@ -57,8 +57,7 @@ def _recipe_config(loss_name: str, members: int, compiled: bool, precision: str 
     from hydra import compose, initialize_config_dir
     from train import CONF_DIR
 
-    from torchrl_csac.recipe.config import validate
-    from torchrl_csac.recipe.schema import register
+    from torchrl_csac.recipe.config import register, validate
 
     register()  # conf/ composes from the schema's defaults
     overrides = [f"loss={loss_name}", f"population={members}", "env=halfcheetah", f"compile.enabled={compiled}",

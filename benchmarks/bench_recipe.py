@@ -49,8 +49,7 @@ def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, thr
     from hydra import compose, initialize_config_dir
     from train import train
 
-    from torchrl_csac.recipe.config import validate
-    from torchrl_csac.recipe.schema import register
+    from torchrl_csac.recipe.config import register, validate
 
     register()
     task, version = env.rsplit("-", 1)

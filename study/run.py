@@ -162,7 +162,7 @@ def check(set_name: str) -> list[str]:
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.schema import register
+    from torchrl_csac.recipe.config import register
 
     folders = {}
     with open(STUDY / "runs.csv", newline="") as fh:

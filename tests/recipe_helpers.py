@@ -116,7 +116,7 @@ def compose(*overrides: str, return_hydra: bool = False):
     from hydra import compose as _compose
     from hydra import initialize_config_dir
 
-    from torchrl_csac.recipe.schema import register
+    from torchrl_csac.recipe.config import register
 
     register()
     with initialize_config_dir(str(CONF), version_base="1.3"):

@@ -113,8 +113,16 @@ def test_env_version_override_selects_v5():
 BAD = [
     ("loss.prior_update=foo", "loss.prior_update='foo'", "'soft', 'hard', 'step', 'manual'"),
     ("loss.kl_estimator=mc", "loss.kl_estimator", "'exact', 'sample'"),
-    ("loss.beta=-1", "loss.beta=-1", "[0.0, inf)"),
-    ("loss.target_kl=0", "loss.target_kl=0", "null or"),
+    ("loss.beta=-1", "loss.beta=-1", "by CSACLoss: beta must be >= 0"),
+    ("loss.target_kl=0", "loss.target_kl=0", "target_kl must be > 0"),
+    ("loss.prior_tau=1.5", "loss.prior_tau=1.5", "prior_tau must be in (0, 1]"),
+    ("loss.prior_period=0", "loss.prior_period=0", "prior_period must be an integer >= 1"),
+    ("loss.beta=true", "loss.beta=True", "expected a number"),
+    ("loss=discrete_csac env=cartpole loss.prior_tau=0", "loss.prior_tau=0", "by DiscreteCSACLoss"),
+    ("loss.target_kl=0.1 loss.beta=0", "loss.target_kl=0.1", "beta > 0"),
+    ("loss.kl_prior_grad=false", "loss.kl_prior_grad=False", "kl_estimator='sample'"),
+    ("+loss.lr=0.1", "loss.lr is not a known key", "prior_tau"),
+    ("optim.lr_actor=1e999", "optim.lr_actor=inf", "(0.0, inf)"),
     ("loss.gamma=1.5", "loss.gamma=1.5", "'auto' or a number in (0.0, 1.0]"),
     ("loss.loss_function=huber", "loss.loss_function", "'l1', 'l2', 'smooth_l1'"),
     ("loss.value_estimator=gae", "loss.value_estimator", "'td0', 'td1', 'td_lambda'"),
@@ -139,7 +147,8 @@ BAD = [
     ("eval.action=median", "eval.action='median'", "'mean', 'mode'"),
     ("loss.n_steps=0", "loss.n_steps=0", ">= 1"),
     ("loss.alpha_tuning=dual", "loss.alpha_tuning='dual'", "'target_entropy', 'meta'"),
-    ("loss=csac_paper loss.alpha_tuning=meta", "loss.alpha_tuning='meta'", "fixed_alpha=true"),
+    ("loss=csac_paper loss.alpha_tuning=meta", "loss.alpha_tuning='meta'", "fixed_alpha=False"),
+    ("loss=sac loss.alpha_tuning=meta loss.fixed_alpha=true", "loss.alpha_tuning='meta'", "fixed_alpha=False"),
     ("loss.n_steps=3 loss.value_estimator=td_lambda", "loss.n_steps=3", "1 with loss.value_estimator=td_lambda"),
     ("loss.n_steps=3 collector=multi_sync", "loss.n_steps=3", "1 unless collector=single"),
     ("replay_buffer=ere replay_buffer.recent_eta=0", "replay_buffer.recent_eta=0", "(0.0, 1.0]"),
@@ -157,7 +166,6 @@ BAD_RAY = [
     ("collector=ray collector.ray.sync=maybe", "collector.ray.sync='maybe'", "true or false"),
     ("collector=ray collector.ray.address=auto env.shift.at_frames=1000", "collector.ray.address='auto'",
      "null with env.shift"),
-    ("collector.type=ray", "collector.ray is missing", ""),
 ]
 
 
@@ -263,79 +271,103 @@ def test_a_loss_that_does_not_fit_the_action_space_fails_in_one_line(overrides, 
     assert str(err.value).startswith(message) and "\n" not in str(err.value)
 
 
-def test_docs_key_tables_are_the_schemas():
-    """docs/recipe.md shows every key table as ``python -m torchrl_csac.recipe.schema`` prints it."""
-    from torchrl_csac.recipe.schema import doc_tables, update_doc
+def test_docs_key_tables_are_the_declarations():
+    """docs/recipe.md shows every key table as ``python -m torchrl_csac.recipe.config`` prints it."""
+    from torchrl_csac.recipe.config import doc_tables, update_doc
 
     page = (ROOT / "docs" / "recipe.md").read_text()
     for name in doc_tables():
         assert f"<!-- schema:{name} -->" in page, name
-    assert update_doc(page) == page, "stale: python -m torchrl_csac.recipe.schema --write docs/recipe.md"
+    assert update_doc(page) == page, "stale: python -m torchrl_csac.recipe.config --write docs/recipe.md"
 
 
-def _schemas():
-    from torchrl_csac.recipe import schema
+def _sections():
+    from torchrl_csac.recipe import config
 
-    return [schema.RecipeConfig, schema.CollectorConfig, schema.RayCollectorConfig,
-            *schema.LOSS_SCHEMAS.values(), *schema.ENV_SCHEMAS.values(), *schema.GROUP_SCHEMAS.values()]
-
-
-@pytest.mark.parametrize("cls", _schemas(), ids=lambda c: c.__name__)
-def test_every_schema_key_has_a_check_that_allows_its_default(cls):
-    """Each key states what it does and what is allowed, and its own default passes its check
-    (``name`` and ``builder`` select the schema and are checked before it; ``env.task`` has no
-    default, each env option sets it)."""
-    import dataclasses
-
-    from torchrl_csac.recipe.schema import checks, defaults
-
-    def walk(check_tree, values, prefix=""):
-        for key, check in check_tree.items():
-            if isinstance(check, dict):
-                walk(check, values[key], f"{prefix}{key}.")
-            elif check is None:
-                assert key in ("name", "builder"), f"{prefix}{key} has no check"
-            elif values[key] != "" and not str(values[key]).startswith("${"):  # set by each option, or another key
-                assert check(values[key]) is None, f"{prefix}{key}={values[key]!r}: {check(values[key])}"
-
-    walk(checks(cls), defaults(cls))
-    for f in dataclasses.fields(cls):
-        assert f.metadata["what"], f"{cls.__name__}.{f.name} has no description"
+    return [config.CollectorConfig, config.RayCollectorConfig, *config.LOSS_SCHEMAS.values(),
+            *config.ENV_SCHEMAS.values(), *config.GROUP_SCHEMAS.values()]
 
 
-def test_each_option_file_sets_only_keys_its_schema_has():
-    """A conf/<group>/<option>.yaml starts from a schema and changes some of its values: a key the
-    schema lacks (a typo in the file) is caught here rather than at a user's start-up."""
-    import dataclasses
+@pytest.mark.parametrize("cls", _sections(), ids=lambda c: c.__name__)
+def test_every_key_says_what_it_does_and_its_default_is_allowed(cls):
+    """Each key has a help line and an "allowed" text, and its own default passes its section's
+    validation (``env.task`` has no default: each env option sets it; ``${...}`` values are
+    interpolations, resolved before validation)."""
+    from torchrl_csac.recipe.config import allowed_text, defaults
 
+    values = defaults(cls)
+    for name, field in cls.model_fields.items():
+        assert field.description, f"{cls.__name__}.{name} has no help"
+        assert allowed_text(field), f"{cls.__name__}.{name} has no allowed text"
+    values = {k: v for k, v in values.items() if v != "" and not str(v).startswith("${")}
+    cls.model_validate(values)
+
+
+def test_each_option_file_sets_only_keys_its_section_has():
+    """A conf/<group>/<option>.yaml starts from a section and changes some of its values: a key the
+    section lacks (a typo in the file) is caught here rather than at a user's start-up."""
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe import schema
+    from torchrl_csac.recipe import config
 
     for path in sorted(CONF.glob("*/*.yaml")):
         cfg = OmegaConf.to_container(OmegaConf.load(path))
         defaults_list = cfg.pop("defaults")
         base = next(d for d in defaults_list if d.startswith("/schema/") or d == "pandareach")
         if base == "pandareach":
-            cls = schema.PandaReachConfig
+            cls = config.PandaReachConfig
         else:
             node = base.removeprefix("/schema/").removesuffix("@_here_")
-            cls = schema._nodes()[node]
-        known = {f.name for f in dataclasses.fields(cls)}
+            cls = config._nodes()[node]
+        known = set(cls.model_fields)
         assert set(cfg) <= known, f"{path.relative_to(CONF)}: {sorted(set(cfg) - known)} not in {cls.__name__}"
 
 
-def test_prior_defaults_are_csaclosss_own():
-    """The recipe keeps CSACLoss's constructor defaults for the prior's keys."""
+@pytest.mark.parametrize("loss_class", ["CSACLoss", "DiscreteCSACLoss"])
+def test_csac_keys_are_the_losss_own_signature_defaults_and_docstring(loss_class):
+    """The keys CSAC adds to the loss group are read off the loss class: each keyword argument
+    (but those the recipe sets itself) is a key, with the signature's default and type and the
+    docstring's description."""
     import inspect
 
-    from torchrl_csac import CSACLoss
-    from torchrl_csac.recipe.schema import CSACLossConfig, defaults
+    import torchrl_csac
+    from torchrl_csac.recipe import config
 
-    signature = inspect.signature(CSACLoss.__init__).parameters
-    recipe = defaults(CSACLossConfig)
-    for key in ("beta", "target_kl", "prior_update", "prior_tau", "prior_period", "kl_estimator", "kl_prior_grad"):
-        assert recipe[key] == signature[key].default, key
+    cls = getattr(torchrl_csac, loss_class)
+    section = config.CSACLossConfig if loss_class == "CSACLoss" else config.DiscreteCSACLossConfig
+    own = [name for name, p in inspect.signature(cls.__init__).parameters.items()
+           if p.kind is p.KEYWORD_ONLY and name not in ("compute_kl", "num_members")]
+    assert set(own) <= set(section.model_fields)
+    recipe = config.defaults(section)
+    for name in own:
+        if name in config.SACLossConfig.model_fields:  # alpha_tuning, meta_lr: the SAC arm has them too
+            continue
+        assert recipe[name] == inspect.signature(cls.__init__).parameters[name].default, name
+        assert section.model_fields[name].description, name
+    assert "(0, 1]" in section.model_fields["prior_tau"].description
+
+
+def test_a_new_csac_keyword_becomes_a_key_with_no_edit_of_the_config():
+    """Adding a keyword argument to the loss (with its docstring line) gives the recipe a key of
+    that type, default and description."""
+    from torchrl_csac.objectives.csac import CSACLoss
+    from torchrl_csac.recipe.config import SACLossConfig, loss_keys
+
+    class Extended(CSACLoss):
+        """A loss with one more keyword.
+
+        Keyword Args:
+            prior_lag (int, optional): updates the prior waits before it follows the actor.
+                Defaults to ``3``.
+        """
+
+        def __init__(self, actor_network, qvalue_network, *, prior_lag: int = 3, **kwargs):
+            super().__init__(actor_network, qvalue_network, **kwargs)
+
+    fields = loss_keys(Extended, SACLossConfig)
+    annotation, field = fields["prior_lag"]
+    assert annotation is int and field.default == 3
+    assert field.description == "updates the prior waits before it follows the actor."
 
 
 @pytest.mark.parametrize("env,gamma", [("halfcheetah", 0.995), ("pendulum", 0.975), ("cartpole", 0.99)])

@@ -8,6 +8,7 @@ keeps the layouts it has accepted, which a replay buffer's batches repeat at eve
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Literal, get_args
 
 import torch
 from tensordict import TensorDict, TensorDictBase, is_tensor_collection
@@ -17,9 +18,13 @@ from torchrl.data.tensor_specs import Composite
 
 from torchrl_csac.objectives.kl import missing_kl
 
-PRIOR_UPDATES = ("soft", "hard", "step", "manual")
-ALPHA_TUNINGS = ("target_entropy", "meta")
-KL_ESTIMATORS = ("exact", "sample")
+# The choices of CSAC's string arguments, as the types of the losses' signatures.
+PriorUpdate = Literal["soft", "hard", "step", "manual"]
+AlphaTuning = Literal["target_entropy", "meta"]
+KLEstimator = Literal["exact", "sample"]
+PRIOR_UPDATES = get_args(PriorUpdate)
+ALPHA_TUNINGS = get_args(AlphaTuning)
+KL_ESTIMATORS = get_args(KLEstimator)
 LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
 
 

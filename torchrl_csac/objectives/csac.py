@@ -14,6 +14,9 @@ from torchrl.objectives.sac import SACLoss, compute_rsample_log_prob
 from torchrl.objectives.utils import distance_loss
 
 from torchrl_csac.objectives._checks import (
+    AlphaTuning,
+    KLEstimator,
+    PriorUpdate,
     _check_action_shape,
     _check_arguments,
     _check_inputs,
@@ -71,19 +74,20 @@ class CSACLoss(MemberReductions, SACLoss):
             Defaults to ``None``.
 
     Keyword Args:
-        beta (float, optional): weight of the KL penalty (the paper's :math:`\tau`); the initial
-            value when ``target_kl`` is set. Defaults to ``0.01``.
-        target_kl (float, optional): if given, :math:`\log\beta` becomes a parameter trained by dual
-            ascent towards this KL (nats per state), through the extra ``loss_beta`` output.
+        beta (float, optional): weight of the KL penalty (the paper's :math:`\tau`), >= 0; the
+            initial value when ``target_kl`` is set. Defaults to ``0.01``.
+        target_kl (float, optional): if given (> 0, with ``beta`` > 0), :math:`\log\beta` becomes
+            a parameter trained by dual ascent towards this KL (nats per state), through the extra
+            ``loss_beta`` output.
             Defaults to ``None`` (fixed :math:`\beta`).
         prior_update (str, optional): how the prior follows the actor. ``"soft"``:
             :math:`\pi_0 \leftarrow (1-\tau)\pi_0 + \tau\pi_\theta` at every update; ``"hard"``:
             :math:`\pi_0 \leftarrow \pi_\theta` every ``prior_period`` updates; ``"step"``: copied
             before every update (the KL is then zero: an ablation, not a method); ``"manual"``: only
             when :meth:`update_prior` is called. Defaults to ``"soft"``.
-        prior_tau (float, optional): Polyak weight of the actor in the ``"soft"`` schedule.
-            Defaults to ``0.005``.
-        prior_period (int, optional): updates between copies in the ``"hard"`` schedule.
+        prior_tau (float, optional): Polyak weight of the actor in the ``"soft"`` schedule, in
+            (0, 1]. Defaults to ``0.005``.
+        prior_period (int, optional): updates between copies in the ``"hard"`` schedule, >= 1.
             Defaults to ``1000``.
         kl_estimator (str, optional): ``"exact"`` takes the closed form between the pre-squash
             distributions (a tanh squashing shared by both policies leaves the KL unchanged);
@@ -190,13 +194,13 @@ class CSACLoss(MemberReductions, SACLoss):
         *,
         beta: float = 0.01,
         target_kl: float | None = None,
-        prior_update: str = "soft",
+        prior_update: PriorUpdate = "soft",
         prior_tau: float = 0.005,
         prior_period: int = 1000,
-        kl_estimator: str = "exact",
+        kl_estimator: KLEstimator = "exact",
         kl_prior_grad: bool = True,
         compute_kl: bool | None = None,
-        alpha_tuning: str = "target_entropy",
+        alpha_tuning: AlphaTuning = "target_entropy",
         meta_lr: float = 3e-4,
         num_members: int | None = None,
         **kwargs,

@@ -10,6 +10,7 @@ from torchrl.objectives.sac import DiscreteSACLoss
 from torchrl.objectives.utils import distance_loss
 
 from torchrl_csac.objectives._checks import (
+    PriorUpdate,
     _action_event_shapes,
     _check_arguments,
     _check_discrete_action,
@@ -49,15 +50,16 @@ class DiscreteCSACLoss(DiscreteSACLoss):
             ``num_qvalue_nets`` times with fresh weights.
 
     Keyword Args:
-        beta (float, optional): weight of the KL penalty; the initial value when ``target_kl`` is
-            set. Defaults to ``0.01``.
-        target_kl (float, optional): if given, :math:`\log\beta` is trained by dual ascent towards
-            this KL (nats per state), through the extra ``loss_beta`` output. Defaults to ``None``.
+        beta (float, optional): weight of the KL penalty, >= 0; the initial value when
+            ``target_kl`` is set. Defaults to ``0.01``.
+        target_kl (float, optional): if given (> 0, with ``beta`` > 0), :math:`\log\beta` is
+            trained by dual ascent towards this KL (nats per state), through the extra
+            ``loss_beta`` output. Defaults to ``None``.
         prior_update (str, optional): ``"soft"``, ``"hard"``, ``"step"`` or ``"manual"``, as for
             :class:`~torchrl_csac.CSACLoss`. Defaults to ``"soft"``.
-        prior_tau (float, optional): Polyak weight of the actor in the ``"soft"`` schedule.
-            Defaults to ``0.005``.
-        prior_period (int, optional): updates between copies in the ``"hard"`` schedule.
+        prior_tau (float, optional): Polyak weight of the actor in the ``"soft"`` schedule, in
+            (0, 1]. Defaults to ``0.005``.
+        prior_period (int, optional): updates between copies in the ``"hard"`` schedule, >= 1.
             Defaults to ``1000``.
         **kwargs: every :class:`~torchrl.objectives.DiscreteSACLoss` keyword argument, with its
             defaults (``action_space``, ``num_actions``, ``num_qvalue_nets=2``,
@@ -121,7 +123,7 @@ class DiscreteCSACLoss(DiscreteSACLoss):
         *,
         beta: float = 0.01,
         target_kl: float | None = None,
-        prior_update: str = "soft",
+        prior_update: PriorUpdate = "soft",
         prior_tau: float = 0.005,
         prior_period: int = 1000,
         **kwargs,

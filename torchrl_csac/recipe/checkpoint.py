@@ -651,7 +651,7 @@ def _compose(overrides: list[str], conf_dir):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from torchrl_csac.recipe.schema import register
+    from torchrl_csac.recipe.config import register
 
     register()
     if GlobalHydra.instance().is_initialized():
@@ -765,7 +765,7 @@ def complete_resumed_config(resumed, composed, conf_dir: str | Path):
     """
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.schema import defaults, section_schema
+    from torchrl_csac.recipe.config import defaults, section_schema
 
     optioned = {d.name for d in Path(conf_dir).iterdir() if d.is_dir() and len(list(d.glob("*.yaml"))) > 1}
     config = OmegaConf.to_container(resumed, resolve=False)

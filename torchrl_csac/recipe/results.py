@@ -28,6 +28,8 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from torchrl_csac.recipe.config import PRIOR_KEYS
+
 __all__ = [
     "EVAL_TAG", "KL_TAG", "BETA_TAG", "Run", "GroupSummary",
     "discover_runs", "load_run", "read_scalars", "dedupe_runs", "truncate_runs", "protocol_line", "write_runs_csv",
@@ -41,11 +43,12 @@ KL_TAG = "train/kl"        # CSACLoss's KL(pi || prior), mean over the logged up
 BETA_TAG = "train/beta"    # CSACLoss's KL weight (changes when loss.target_kl is set)
 CSV_COLUMNS = ("env", "algorithm", "seed", "run_dir", "tag", "step", "value")
 RUN_COLUMNS = ("env", "algorithm", "seed", "run_dir")
-# Config fields saved per run in runs.csv and summarised in the table's protocol line.
+# Config fields saved per run in runs.csv and summarised in the table's protocol line: the
+# protocol, then the KL weight and the prior's schedule of both CSAC losses.
 META_FIELDS = (
     "total_frames", "eval.every_frames", "eval.episodes", "env.max_episode_steps",
     "collector.init_random_frames", "collector.utd_ratio", "replay_buffer.batch_size",
-    "loss.beta", "loss.target_kl", "loss.prior_update", "loss.prior_tau", "loss.prior_period",
+    *(f"loss.{key}" for key in PRIOR_KEYS),
 )
 
 

@@ -4,13 +4,15 @@ Importing this module adds :class:`CSACTrainerLossConfig` to the ``loss`` group 
 next to TorchRL's ``sac``, ``td3``, ... entries. A user of TorchRL's config-only SAC recipe
 (``sota-implementations/sac_trainer``) then gets CSAC by importing this module and switching the
 loss: ``loss@loss: csac`` in the defaults list, or ``loss@loss=csac`` on the command line; every
-``SACLoss`` field keeps working and CSAC's fields (``beta``, ``target_kl``, ``prior_update``,
-``prior_tau``, ``prior_period``, ``kl_estimator``) are added.
+``SACLoss`` field keeps working and CSAC's keyword arguments are added, read off ``CSACLoss``'s
+signature.
 """
 from __future__ import annotations
 
+import dataclasses
 import inspect
-from dataclasses import dataclass
+import typing
+from typing import Any
 
 from torchrl.trainers.algorithms.configs.objectives import SACLossConfig
 
@@ -36,24 +38,30 @@ def _make_csac_loss(*args, **kwargs):
     return loss
 
 
-#: CSACLoss's own defaults: the config's defaults are the constructor's.
-_DEFAULTS = {name: p.default for name, p in inspect.signature(CSACLoss.__init__).parameters.items()}
+def _csac_fields() -> list[tuple[str, Any, Any]]:
+    """CSACLoss's keyword arguments that SACLoss lacks, with their types and defaults (the
+    population's ``num_members`` left out: TorchRL's trainers train one run)."""
+    hints = typing.get_type_hints(CSACLoss.__init__)
+    base = {f.name for f in dataclasses.fields(SACLossConfig)}
+    return [(name, _omegaconf_type(hints[name]), dataclasses.field(default=p.default))
+            for name, p in inspect.signature(CSACLoss.__init__).parameters.items()
+            if p.kind is p.KEYWORD_ONLY and name not in base and name != "num_members"]
 
 
-@dataclass
-class CSACTrainerLossConfig(SACLossConfig):
-    """Hydra config for :class:`torchrl_csac.CSACLoss`: every ``SACLoss`` field plus CSAC's, with
-    ``CSACLoss``'s defaults."""
+def _omegaconf_type(hint: Any) -> Any:
+    """OmegaConf has no ``Literal``: a choice of strings is typed ``str``."""
+    return str if typing.get_origin(hint) is typing.Literal else hint
 
-    beta: float = _DEFAULTS["beta"]
-    target_kl: float | None = _DEFAULTS["target_kl"]
-    prior_update: str = _DEFAULTS["prior_update"]
-    prior_tau: float = _DEFAULTS["prior_tau"]
-    prior_period: int = _DEFAULTS["prior_period"]
-    kl_estimator: str = _DEFAULTS["kl_estimator"]
-    kl_prior_grad: bool = _DEFAULTS["kl_prior_grad"]
-    compute_kl: bool | None = _DEFAULTS["compute_kl"]
-    _target_: str = "torchrl_csac.recipe.trainer_configs._make_csac_loss"
+
+#: Hydra config for :class:`torchrl_csac.CSACLoss`: every ``SACLoss`` field plus CSAC's, with
+#: ``CSACLoss``'s defaults, read off its signature.
+CSACTrainerLossConfig = dataclasses.make_dataclass(
+    "CSACTrainerLossConfig",
+    [*_csac_fields(), ("_target_", str, dataclasses.field(default=f"{__name__}._make_csac_loss"))],
+    bases=(SACLossConfig,),
+    namespace={"__doc__": "Hydra config for :class:`torchrl_csac.CSACLoss`: every ``SACLoss`` field plus "
+                          "CSAC's, with ``CSACLoss``'s defaults."},
+)
 
 
 def register_configs() -> None:

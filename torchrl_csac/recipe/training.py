@@ -386,7 +386,7 @@ def hydra_main():
     """``main`` under ``@hydra.main`` with the recipe's ``conf/`` (every Hydra override and flag)."""
     import hydra
 
-    from torchrl_csac.recipe.schema import register as register_schema
+    from torchrl_csac.recipe.config import register as register_schema
 
     register_schema()  # conf/ composes from the schema's defaults
     return hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")(main)
