@@ -44,12 +44,12 @@ def _measure(kind: str, workers: int, frames_per_batch: int, batches: int, repea
     import torch
     from hydra import compose, initialize_config_dir
 
-    from torchrl_csac.recipe.collectors import make_collector, sync_weights
-    from torchrl_csac.recipe.config import register, validate
+    from csac_recipe.collectors import make_collector, sync_weights
+    from csac_recipe.config import register, validate
 
     register()
-    from torchrl_csac.recipe.envs import make_env
-    from torchrl_csac.recipe.models import make_actor_critic
+    from csac_recipe.envs import make_env
+    from csac_recipe.models import make_actor_critic
 
     torch.set_num_threads(1)
     overrides = [f"collector={kind}", f"collector.frames_per_batch={frames_per_batch}"]

@@ -1,12 +1,12 @@
 """Time one update (forward + backward + Adam step + target update) of CSACLoss vs TorchRL's SACLoss.
 
 HalfCheetah sizes (17 observations, 6 actions), the recipe's networks (2x256 ReLU MLPs, a TanhNormal
-actor with a biased-softplus scale, as torchrl_csac.recipe.models builds them), batch 256, two critics.
+actor with a biased-softplus scale, as csac_recipe.models builds them), batch 256, two critics.
 Both losses are timed side by side in one process: their repeats are interleaved so that machine
 noise hits both, and each figure is the median over repeats. Eager rows run the critics both ways
 TorchRL offers: ``vmap`` (SACLoss's default) and ``loop`` (``deactivate_vmap=True``, the recipe's
 eager default); compiled rows use ``vmap`` (the loop recompiles at every call under torch.compile)
-with the recipe's compile settings and networks (``OpaqueReLU`` for ReLU, see torchrl_csac.recipe.models),
+with the recipe's compile settings and networks (``OpaqueReLU`` for ReLU, see csac_recipe.models),
 and once more with Dynamo's nn.Module guards kept (``compiled+g``, ``compile.module_guards=true``).
 Adam is fused, as in the recipe.
 The FLOPs of one update are counted with torch.utils.flop_counter.FlopCounterMode and divided by
@@ -49,9 +49,9 @@ from torchrl.data import Bounded, OneHot
 from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import DiscreteSACLoss, SACLoss, SoftUpdate
 
+from csac_recipe.losses import compile_update
 from torchrl_csac import CSACLoss, DiscreteCSACLoss
 from torchrl_csac.modules import MixedPrecision, OpaqueReLU, native_bf16
-from torchrl_csac.recipe.losses import compile_update
 
 N_OBS, N_ACT, BATCH, CELLS = 17, 6, 256, [256, 256]
 RECIPE_COMPILE = {"mode": None, "cudagraphs": False, "module_guards": False}  # conf/config.yaml's

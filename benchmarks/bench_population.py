@@ -57,7 +57,7 @@ def _recipe_config(loss_name: str, members: int, compiled: bool, precision: str 
     from hydra import compose, initialize_config_dir
     from train import CONF_DIR
 
-    from torchrl_csac.recipe.config import register, validate
+    from csac_recipe.config import register, validate
 
     register()  # conf/ composes from the schema's defaults
     overrides = [f"loss={loss_name}", f"population={members}", "env=halfcheetah", f"compile.enabled={compiled}",
@@ -70,9 +70,9 @@ def _build(loss_name: str, members: int, compiled: bool, precision: str = "fp32"
     from tensordict import TensorDict
     from train import make_update
 
-    from torchrl_csac.recipe.envs import make_env
-    from torchrl_csac.recipe.losses import compile_update, make_loss, make_optimizer, population_scale
-    from torchrl_csac.recipe.models import make_actor_critic
+    from csac_recipe.envs import make_env
+    from csac_recipe.losses import compile_update, make_loss, make_optimizer, population_scale
+    from csac_recipe.models import make_actor_critic
 
     cfg = _recipe_config(loss_name, members, compiled, precision)
     net_cfg, optim_cfg, loss_cfg = cfg["network"], cfg["optim"], cfg["loss"]

@@ -49,7 +49,7 @@ def _recipe(loss: str, compiled: bool, frames: int, warmup: int, batch: int, thr
     from hydra import compose, initialize_config_dir
     from train import train
 
-    from torchrl_csac.recipe.config import register, validate
+    from csac_recipe.config import register, validate
 
     register()
     task, version = env.rsplit("-", 1)
@@ -95,7 +95,7 @@ def _sactrainer(loss: str, frames: int, warmup: int, batch: int, threads: int, e
     from hydra import compose, initialize_config_dir
     from torchrl.trainers.algorithms.configs import instantiate_trainer
 
-    import torchrl_csac.recipe.trainer_configs  # noqa: F401
+    import csac_recipe.trainer_configs  # noqa: F401
 
     torch.set_num_threads(threads)
     probe = gym.make(env)

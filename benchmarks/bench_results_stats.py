@@ -20,7 +20,7 @@ import numpy as np
 from rliable import library as rly
 from rliable import metrics
 
-from torchrl_csac.recipe.results import improvement_probability, interquartile_mean
+from csac_recipe.results import improvement_probability, interquartile_mean
 
 
 def time_interval(data: dict, statistic, reps: int) -> tuple[float, np.ndarray]:

@@ -1,7 +1,7 @@
 # CSAC recipe: `python recipes/train.py` trains CSAC on HalfCheetah-v4.
 # Every group below is a folder of conf/; pick an option with e.g. `loss=sac env=hopper`,
 # change a value with e.g. `loss.beta=0.1`. The keys, their defaults and allowed values are
-# torchrl_csac/recipe/config.py's (docs/recipe.md lists them); values are validated before
+# csac_recipe/config.py's (docs/recipe.md lists them); values are validated before
 # anything is built.
 defaults:
   - /schema/config@_here_     # seed, population, device, total_frames, resume, threads, progress_bar, compile, debug

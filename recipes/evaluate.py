@@ -15,8 +15,8 @@ import csv
 import sys
 from pathlib import Path
 
-from torchrl_csac.recipe.errors import RecipeError
-from torchrl_csac.recipe.evaluation import ACTIONS, evaluate_checkpoint, paired_summary, run_name
+from csac_recipe.errors import RecipeError
+from csac_recipe.evaluation import ACTIONS, evaluate_checkpoint, paired_summary, run_name
 
 
 def parse_args(argv=None) -> argparse.Namespace:

@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from torchrl_csac.recipe.results import (
+from csac_recipe.results import (
     EVAL_TAG,
     check_baselines,
     dedupe_runs,

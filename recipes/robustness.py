@@ -15,9 +15,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from torchrl_csac.recipe.errors import RecipeError
-from torchrl_csac.recipe.evaluation import ACTIONS
-from torchrl_csac.recipe.robustness import (
+from csac_recipe.errors import RecipeError
+from csac_recipe.evaluation import ACTIONS
+from csac_recipe.robustness import (
     PRESETS,
     Grid,
     evaluate_grid,

@@ -10,10 +10,10 @@ Defaults: CSAC on HalfCheetah-v4, 2x256 MLPs, Adam 3e-4 (critics 1e-3), batch 25
     python recipes/train.py loss=sac population=5      # seeds 0-4 in one process
 
 The installed package gives the same command line as ``csac-train``. The loop is
-``torchrl_csac.recipe.training.train`` (explicit rather than TorchRL's SACTrainer; docs/recipe.md
+``csac_recipe.training.train`` (explicit rather than TorchRL's SACTrainer; docs/recipe.md
 says why).
 """
-from torchrl_csac.recipe.training import CONF_DIR, NonFiniteLoss, cli, first_non_finite, make_update, train
+from csac_recipe.training import CONF_DIR, NonFiniteLoss, cli, first_non_finite, make_update, train
 
 __all__ = ["CONF_DIR", "NonFiniteLoss", "first_non_finite", "make_update", "train"]
 

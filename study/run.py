@@ -79,7 +79,7 @@ def _call(cmd: list[str], log: Path, stop_at: float | None) -> bool:
 
 def _fork(entry: dict, run_dir: Path, runs_dir: Path, log: Path, stop_at) -> bool:
     """A copy of a finished run's folder, trained on from its checkpoint at ``at_frames``."""
-    from torchrl_csac.recipe.checkpoint import set_run_folder
+    from csac_recipe.checkpoint import set_run_folder
 
     source = runs_dir / entry["fork"]
     checkpoint = Path("checkpoints") / f"checkpoint-{entry['at_frames']:012d}"
@@ -100,7 +100,7 @@ def _fork(entry: dict, run_dir: Path, runs_dir: Path, log: Path, stop_at) -> boo
     from omegaconf import OmegaConf
     from torchrl.checkpoint import Checkpoint
 
-    from torchrl_csac.recipe.checkpoint import resolve_checkpoint_path
+    from csac_recipe.checkpoint import resolve_checkpoint_path
 
     config = Checkpoint.read_component(resolve_checkpoint_path(run_dir / "checkpoints"), "config")
     OmegaConf.save(OmegaConf.create(config), run_dir / ".hydra" / "config.yaml")
@@ -162,7 +162,7 @@ def check(set_name: str) -> list[str]:
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.config import register
+    from csac_recipe.config import register
 
     folders = {}
     with open(STUDY / "runs.csv", newline="") as fh:

@@ -86,7 +86,7 @@ def train_in_process(run_dir: Path, *overrides: str) -> dict:
     import torch
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.config import validate
+    from csac_recipe.config import validate
 
     cfg = compose(*overrides)
     assert not cfg.resume, "resume= is the command line's: use run_train"
@@ -116,7 +116,7 @@ def compose(*overrides: str, return_hydra: bool = False):
     from hydra import compose as _compose
     from hydra import initialize_config_dir
 
-    from torchrl_csac.recipe.config import register
+    from csac_recipe.config import register
 
     register()
     with initialize_config_dir(str(CONF), version_base="1.3"):

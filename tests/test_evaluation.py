@@ -1,4 +1,4 @@
-"""Evaluating saved checkpoints again (``recipes/evaluate.py``, ``torchrl_csac.recipe.evaluation``)."""
+"""Evaluating saved checkpoints again (``recipes/evaluate.py``, ``csac_recipe.evaluation``)."""
 from __future__ import annotations
 
 import csv
@@ -8,10 +8,10 @@ import torch
 from recipe_helpers import TINY, load_script, train_in_process
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from torchrl_csac.recipe.checkpoint import load_run
-from torchrl_csac.recipe.envs import make_env
-from torchrl_csac.recipe.errors import StartupError
-from torchrl_csac.recipe.evaluation import evaluate_checkpoint, paired_summary
+from csac_recipe.checkpoint import load_run
+from csac_recipe.envs import make_env
+from csac_recipe.errors import StartupError
+from csac_recipe.evaluation import evaluate_checkpoint, paired_summary
 
 CHECKPOINT = "checkpoints/checkpoint-000000000400"
 

@@ -1,5 +1,5 @@
 """Three audiences, dependencies pointing one way: the library (``torchrl_csac``) imports torch,
-torchrl and tensordict; the recipe's application (``torchrl_csac.recipe``, ``recipes/``) uses the
+torchrl and tensordict; the recipe's application (``csac_recipe``, ``recipes/``) uses the
 library, never the reverse; neither imports the study (``study/``), which is not installed."""
 import ast
 import sys
@@ -7,14 +7,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "torchrl_csac"
+RECIPE = ROOT / "csac_recipe"
 #: What a library module may import when it is imported: the TorchRL stack and NumPy.
 LIBRARY_DEPENDENCIES = {"torch", "torchrl", "tensordict", "numpy", "torchrl_csac"}
+#: What a recipe module may import when it is imported: the library, and the `recipes` extra.
+RECIPE_DEPENDENCIES = LIBRARY_DEPENDENCIES | {"csac_recipe", "hydra", "omegaconf", "pydantic", "tqdm", "gymnasium"}
 #: Env builders that need their extra (``pip install "torchrl_csac[robots]"``) at import.
 EXTRA_DEPENDENCIES = {"robots.py": {"gymnasium"}}
 
 
 def _library_modules() -> list[Path]:
-    return [p for p in PACKAGE.rglob("*.py") if "recipe" not in p.relative_to(PACKAGE).parts]
+    return list(PACKAGE.rglob("*.py"))
 
 
 def _top_level_imports(path: Path) -> set[str]:
@@ -49,8 +52,14 @@ def test_library_modules_import_only_torch_torchrl_tensordict_and_numpy():
     assert not offenders
 
 
+def test_recipe_modules_import_only_the_library_and_the_recipes_extra():
+    offenders = {str(p.relative_to(RECIPE)): sorted(_top_level_imports(p) - RECIPE_DEPENDENCIES)
+                 for p in RECIPE.rglob("*.py")}
+    assert not {k: v for k, v in offenders.items() if v}
+
+
 def test_neither_library_nor_recipe_imports_the_study():
-    modules = [*PACKAGE.rglob("*.py"), *(ROOT / "recipes").rglob("*.py")]
+    modules = [*PACKAGE.rglob("*.py"), *RECIPE.rglob("*.py"), *(ROOT / "recipes").rglob("*.py")]
     offenders = {str(p.relative_to(ROOT)): sorted(m for m in _imported_modules(p) if m.split(".")[0] == "study")
                  for p in modules}
     assert not {k: v for k, v in offenders.items() if v}
@@ -60,7 +69,7 @@ def test_library_modules_never_import_the_recipe():
     library = _library_modules()
     assert library, "no library modules found"
     offenders = {
-        str(p.relative_to(PACKAGE)): sorted(m for m in _imported_modules(p) if m.startswith("torchrl_csac.recipe"))
+        str(p.relative_to(PACKAGE)): sorted(m for m in _imported_modules(p) if m.split(".")[0] == "csac_recipe")
         for p in library
     }
     assert not {k: v for k, v in offenders.items() if v}
@@ -68,8 +77,8 @@ def test_library_modules_never_import_the_recipe():
 
 def test_the_layout_check_sees_a_recipe_import(tmp_path):
     module = tmp_path / "mod.py"
-    module.write_text("def f():\n    from torchrl_csac.recipe.config import validate\n")
-    assert "torchrl_csac.recipe.config" in _imported_modules(module)
+    module.write_text("def f():\n    from csac_recipe.config import validate\n")
+    assert "csac_recipe.config" in _imported_modules(module)
 
 
 def test_the_dependency_check_sees_a_module_level_import_but_not_a_deferred_one(tmp_path):

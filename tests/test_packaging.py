@@ -38,7 +38,7 @@ def test_wheel_installs_a_csac_train_command_that_trains_and_resumes_from_an_emp
     _run([python, "-m", "pip", "install", "--no-deps", "--force-reinstall", wheel], tmp_path)
     empty = tmp_path / "empty"
     empty.mkdir()
-    located = _run([python, "-c", "import torchrl_csac.recipe.training as t; print(t.__file__); print(t.CONF_DIR)"],
+    located = _run([python, "-c", "import csac_recipe.training as t; print(t.__file__); print(t.CONF_DIR)"],
                    empty).stdout.split()
     assert all(str(env_dir) in path for path in located), located  # the wheel's module and its own conf/
     assert (Path(located[1]) / "config.yaml").is_file() and (Path(located[1]) / "env" / "pendulum.yaml").is_file()
@@ -61,7 +61,7 @@ def test_every_module_and_config_file_is_listed_for_the_wheel():
     packages = set(setup["packages"])
     for init in (ROOT / "torchrl_csac").rglob("__init__.py"):
         assert ".".join(init.parent.relative_to(ROOT).parts) in packages, init
-    patterns = setup["package-data"]["torchrl_csac.recipe.conf"]
+    patterns = setup["package-data"]["csac_recipe.conf"]
     conf = ROOT / "conf"
     shipped = {p for pattern in patterns for p in conf.glob(pattern)}
     assert shipped == set(conf.rglob("*.yaml"))

@@ -209,7 +209,7 @@ def test_population_td3_member_update_is_independent_of_the_other_members():
     ("env.shift.at_frames=1000", "env.shift.at_frames"),
 ])
 def test_population_config_refuses_what_it_does_not_support_in_one_line(override, key):
-    from torchrl_csac.recipe.config import ConfigError, validate
+    from csac_recipe.config import ConfigError, validate
 
     cfg = compose("env=halfcheetah", "population=3", override)
     with pytest.raises(ConfigError) as err:
@@ -219,7 +219,7 @@ def test_population_config_refuses_what_it_does_not_support_in_one_line(override
 
 @pytest.mark.parametrize("loss", ["sac", "csac", "td3", "csac_paper"])
 def test_population_run_writes_one_run_folder_per_member(tmp_path, loss):
-    from torchrl_csac.recipe.results import discover_runs
+    from csac_recipe.results import discover_runs
 
     run = tmp_path / "run"
     summary = train_in_process(run, *TINY, f"loss={loss}", "population=2", "seed=4")
@@ -244,7 +244,7 @@ def test_population_resumes_every_member_from_the_shared_checkpoint(tmp_path):
     on, and each member's logs continue in its own run folder."""
     from recipe_helpers import run_train
 
-    from torchrl_csac.recipe.checkpoint import load_run, read_run_state, resolve_checkpoint_path
+    from csac_recipe.checkpoint import load_run, read_run_state, resolve_checkpoint_path
 
     first = tmp_path / "first"
     train_in_process(first, *TINY, "loss=csac", "population=2")
@@ -309,8 +309,8 @@ def test_population_evaluation_counts_each_members_first_episode_to_its_own_end(
     are those of its first episode in a full-length rollout of the batched env (same seeds)."""
     from tensordict.nn import TensorDictModule
 
-    from torchrl_csac.recipe.envs import make_env
-    from torchrl_csac.recipe.population import evaluate_population
+    from csac_recipe.envs import make_env
+    from csac_recipe.population import evaluate_population
 
     env_cfg = {"task": "Hopper", "version": "v4", "max_episode_steps": 1000}
     policy = TensorDictModule(lambda obs: 0.3 * torch.tanh(obs[..., :3]), in_keys=["observation"],
@@ -333,8 +333,8 @@ def test_population_evaluation_reports_each_members_task_metrics_of_its_own_epis
     pytest.importorskip("panda_gym", reason="needs the robots extra")
     from tensordict.nn import TensorDictModule
 
-    from torchrl_csac.recipe.envs import make_env
-    from torchrl_csac.recipe.population import evaluate_population
+    from csac_recipe.envs import make_env
+    from csac_recipe.population import evaluate_population
 
     env_cfg = {"builder": "pandareach", "task": "PandaReach", "version": "v3", "max_episode_steps": 20,
                "dense": False}
@@ -355,8 +355,8 @@ def test_population_evaluation_reports_each_members_task_metrics_of_its_own_epis
 def test_member_replay_buffers_dump_and_load_each_members_own_data(tmp_path):
     from tensordict import TensorDict
 
-    from torchrl_csac.recipe.config import validate
-    from torchrl_csac.recipe.population import MemberReplayBuffers
+    from csac_recipe.config import validate
+    from csac_recipe.population import MemberReplayBuffers
 
     rb_cfg = validate(compose("population=3", "replay_buffer.size=50", "replay_buffer.batch_size=4"))["replay_buffer"]
     make = lambda members: MemberReplayBuffers(rb_cfg, members, run_dir=tmp_path)  # noqa: E731
@@ -378,9 +378,9 @@ def test_member_replay_buffers_dump_and_load_each_members_own_data(tmp_path):
 def test_population_resume_restores_every_members_replay_buffer_when_saved(tmp_path):
     from recipe_helpers import run_train
 
-    from torchrl_csac.recipe.checkpoint import resolve_checkpoint_path
-    from torchrl_csac.recipe.config import validate
-    from torchrl_csac.recipe.population import MemberReplayBuffers
+    from csac_recipe.checkpoint import resolve_checkpoint_path
+    from csac_recipe.config import validate
+    from csac_recipe.population import MemberReplayBuffers
 
     first = tmp_path / "first"
     overrides = (*TINY, "population=2", "checkpoint.include_replay_buffer=true")

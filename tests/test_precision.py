@@ -13,13 +13,13 @@ import torch
 from recipe_helpers import TINY, compose, train_in_process, train_module
 from torchrl.modules import MLP
 
+from csac_recipe.checkpoint import load_run
+from csac_recipe.config import validate
+from csac_recipe.envs import make_env
+from csac_recipe.losses import compile_update, loss_terms, make_loss, make_optimizer
+from csac_recipe.models import make_actor_critic
 from torchrl_csac import modules
 from torchrl_csac.modules import EnsembleMLP, MixedPrecision, native_bf16
-from torchrl_csac.recipe.checkpoint import load_run
-from torchrl_csac.recipe.config import validate
-from torchrl_csac.recipe.envs import make_env
-from torchrl_csac.recipe.losses import compile_update, loss_terms, make_loss, make_optimizer
-from torchrl_csac.recipe.models import make_actor_critic
 
 PENDULUM = {"task": "Pendulum", "version": "v1", "max_episode_steps": 200, "kwargs": {}}
 NET = {"hidden_sizes": [64, 64], "activation": "relu", "default_policy_scale": 1.0, "scale_lb": 1e-4}
@@ -137,7 +137,7 @@ def test_auto_precision_on_cuda_needs_a_device_with_native_bf16(monkeypatch):
 
 
 def test_precision_refuses_an_unknown_value_in_one_line():
-    from torchrl_csac.recipe.config import ConfigError
+    from csac_recipe.config import ConfigError
 
     with pytest.raises(ConfigError, match=r"precision=.*'fp32', 'bf16', 'auto'"):
         validate(compose("env=pendulum", "precision=fp16"))

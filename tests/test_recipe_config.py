@@ -8,8 +8,8 @@ import sys
 import pytest
 from recipe_helpers import CONF, ROOT, TRAIN, compose, env
 
-from torchrl_csac.recipe.config import AUTO_COMPILE_MIN_FRAMES, ConfigError, validate
-from torchrl_csac.recipe.distributed import ray_available
+from csac_recipe.config import AUTO_COMPILE_MIN_FRAMES, ConfigError, validate
+from csac_recipe.distributed import ray_available
 
 GROUPS = sorted(p.name for p in CONF.iterdir() if p.is_dir())
 
@@ -57,9 +57,9 @@ def test_sample_efficiency_defaults_are_pinned(loss):
 
 @pytest.mark.parametrize("loss", ["sac", "csac"])
 def test_auto_target_entropy_is_half_a_nat_below_zero_per_action_dim(loss):
-    from torchrl_csac.recipe.envs import make_env
-    from torchrl_csac.recipe.losses import make_loss
-    from torchrl_csac.recipe.models import make_actor_critic
+    from csac_recipe.envs import make_env
+    from csac_recipe.losses import make_loss
+    from csac_recipe.models import make_actor_critic
 
     cfg = validate(compose("env=halfcheetah", f"loss={loss}"))
     env = make_env(cfg["env"])
@@ -93,7 +93,7 @@ def test_every_group_option_composes_and_validates(group, option):
     if group == "loss" and option.startswith("discrete_"):
         overrides.append("env=cartpole")
     if (group, option) == ("replay_buffer", "prioritized"):
-        from torchrl_csac.recipe.replay import prioritized_available
+        from csac_recipe.replay import prioritized_available
 
         if not prioritized_available():
             with pytest.raises(ConfigError, match="replay_buffer.prioritized"):
@@ -214,7 +214,7 @@ def test_command_line_exits_2_with_one_line_on_a_bad_value_before_building_anyth
 
 
 # TorchRL's ConfigStore holds schemas named like our groups (loss/sac, collector/multi_sync,
-# logger/csv, ...): once torchrl_csac.recipe.trainer_configs (and with it TorchRL's store) is imported,
+# logger/csv, ...): once csac_recipe.trainer_configs (and with it TorchRL's store) is imported,
 # Hydra matches conf/*.yaml against them. These checks therefore run in a subprocess, which keeps
 # the ConfigStore of this test process clean (restoring the store afterwards is not enough: the
 # cached module import would not register loss/csac again).
@@ -223,7 +223,7 @@ import os, sys, tempfile
 import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
-import torchrl_csac.recipe.trainer_configs  # noqa: F401
+import csac_recipe.trainer_configs  # noqa: F401
 from torchrl.trainers.algorithms.configs import instantiate_trainer
 from torchrl_csac import CSACLoss
 
@@ -272,17 +272,17 @@ def test_a_loss_that_does_not_fit_the_action_space_fails_in_one_line(overrides, 
 
 
 def test_docs_key_tables_are_the_declarations():
-    """docs/recipe.md shows every key table as ``python -m torchrl_csac.recipe.config`` prints it."""
-    from torchrl_csac.recipe.config import doc_tables, update_doc
+    """docs/recipe.md shows every key table as ``python -m csac_recipe.config`` prints it."""
+    from csac_recipe.config import doc_tables, update_doc
 
     page = (ROOT / "docs" / "recipe.md").read_text()
     for name in doc_tables():
         assert f"<!-- schema:{name} -->" in page, name
-    assert update_doc(page) == page, "stale: python -m torchrl_csac.recipe.config --write docs/recipe.md"
+    assert update_doc(page) == page, "stale: python -m csac_recipe.config --write docs/recipe.md"
 
 
 def _sections():
-    from torchrl_csac.recipe import config
+    from csac_recipe import config
 
     return [config.CollectorConfig, config.RayCollectorConfig, *config.LOSS_SCHEMAS.values(),
             *config.ENV_SCHEMAS.values(), *config.GROUP_SCHEMAS.values()]
@@ -293,7 +293,7 @@ def test_every_key_says_what_it_does_and_its_default_is_allowed(cls):
     """Each key has a help line and an "allowed" text, and its own default passes its section's
     validation (``env.task`` has no default: each env option sets it; ``${...}`` values are
     interpolations, resolved before validation)."""
-    from torchrl_csac.recipe.config import allowed_text, defaults
+    from csac_recipe.config import allowed_text, defaults
 
     values = defaults(cls)
     for name, field in cls.model_fields.items():
@@ -308,7 +308,7 @@ def test_each_option_file_sets_only_keys_its_section_has():
     section lacks (a typo in the file) is caught here rather than at a user's start-up."""
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe import config
+    from csac_recipe import config
 
     for path in sorted(CONF.glob("*/*.yaml")):
         cfg = OmegaConf.to_container(OmegaConf.load(path))
@@ -331,7 +331,7 @@ def test_csac_keys_are_the_losss_own_signature_defaults_and_docstring(loss_class
     import inspect
 
     import torchrl_csac
-    from torchrl_csac.recipe import config
+    from csac_recipe import config
 
     cls = getattr(torchrl_csac, loss_class)
     section = config.CSACLossConfig if loss_class == "CSACLoss" else config.DiscreteCSACLossConfig
@@ -350,8 +350,8 @@ def test_csac_keys_are_the_losss_own_signature_defaults_and_docstring(loss_class
 def test_a_new_csac_keyword_becomes_a_key_with_no_edit_of_the_config():
     """Adding a keyword argument to the loss (with its docstring line) gives the recipe a key of
     that type, default and description."""
+    from csac_recipe.config import SACLossConfig, loss_keys
     from torchrl_csac.objectives.csac import CSACLoss
-    from torchrl_csac.recipe.config import SACLossConfig, loss_keys
 
     class Extended(CSACLoss):
         """A loss with one more keyword.

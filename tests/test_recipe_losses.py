@@ -6,11 +6,11 @@ import pytest
 from recipe_helpers import compose
 from torchrl.objectives import SACLoss
 
+from csac_recipe.config import validate
+from csac_recipe.envs import make_env
+from csac_recipe.losses import RECIPE_LOSS_KEYS, _kwargs, constructor_keywords, make_loss
+from csac_recipe.models import make_actor_critic
 from torchrl_csac import CSACLoss
-from torchrl_csac.recipe.config import validate
-from torchrl_csac.recipe.envs import make_env
-from torchrl_csac.recipe.losses import RECIPE_LOSS_KEYS, _kwargs, constructor_keywords, make_loss
-from torchrl_csac.recipe.models import make_actor_critic
 
 NET = {"hidden_sizes": [8], "activation": "relu", "default_policy_scale": 1.0, "scale_lb": 1e-4}
 ENVS = {"pendulum": {"task": "Pendulum", "version": "v1", "max_episode_steps": 200, "kwargs": {}},

@@ -18,7 +18,7 @@ from omegaconf import OmegaConf
 from recipe_helpers import TINY, TRAIN, csv_scalar, env, run_train, train_in_process
 from torchrl.checkpoint import Checkpoint
 
-from torchrl_csac.recipe.checkpoint import load_run, read_run_state, resolve_checkpoint_path
+from csac_recipe.checkpoint import load_run, read_run_state, resolve_checkpoint_path
 
 
 def _checkpoints(run_dir):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from recipe_helpers import TINY, compose, csv_scalar, run_train, train_in_process
 
-from torchrl_csac.recipe.config import ConfigError, validate
+from csac_recipe.config import ConfigError, validate
 
 # The same tiny budget as the Pendulum smoke runs, on another env.
 SHORT = [o for o in TINY if not o.startswith("env=")]

@@ -8,13 +8,13 @@ import pytest
 import torch
 from recipe_helpers import compose, train_in_process, train_module
 
+from csac_recipe.collectors import make_collector, sync_weights
+from csac_recipe.config import validate
+from csac_recipe.distributed import ray_available
+from csac_recipe.envs import make_env
+from csac_recipe.losses import compile_update, make_loss, make_optimizer
+from csac_recipe.models import make_actor_critic
 from torchrl_csac.modules import OpaqueReLU
-from torchrl_csac.recipe.collectors import make_collector, sync_weights
-from torchrl_csac.recipe.config import validate
-from torchrl_csac.recipe.distributed import ray_available
-from torchrl_csac.recipe.envs import make_env
-from torchrl_csac.recipe.losses import compile_update, make_loss, make_optimizer
-from torchrl_csac.recipe.models import make_actor_critic
 
 make_update = train_module().make_update
 
@@ -150,7 +150,7 @@ def test_resumed_config_gains_keys_added_after_the_checkpoint_but_not_another_op
     from omegaconf import OmegaConf
     from recipe_helpers import CONF
 
-    from torchrl_csac.recipe.checkpoint import complete_resumed_config
+    from csac_recipe.checkpoint import complete_resumed_config
 
     # A SAC run's config as an older recipe saved it: no compile.module_guards yet.
     saved = OmegaConf.to_container(compose("loss=sac", "compile.enabled=true"), resolve=False)
@@ -169,9 +169,9 @@ def test_mode_evaluation_policy_acts_with_the_actors_squashed_mode_and_current_w
     from tensordict import TensorDict
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+    from csac_recipe.envs import make_env
+    from csac_recipe.models import evaluation_policy, make_actor_critic
     from torchrl_csac.modules import TanhNormalMode
-    from torchrl_csac.recipe.envs import make_env
-    from torchrl_csac.recipe.models import evaluation_policy, make_actor_critic
 
     cfg = validate(compose("env=pendulum", "loss=sac", "eval.action=mode"))
     env = make_env(cfg["env"])

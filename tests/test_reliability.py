@@ -44,7 +44,7 @@ from recipe_helpers import (
 )
 from torchrl.checkpoint import Checkpoint
 
-from torchrl_csac.recipe.checkpoint import (
+from csac_recipe.checkpoint import (
     INVENTORY,
     CheckpointDamaged,
     check_checkpoint,
@@ -56,15 +56,15 @@ from torchrl_csac.recipe.checkpoint import (
     resumed_run_config,
     set_run_folder,
 )
-from torchrl_csac.recipe.collectors import CollectorWorkerError, _WatchedSharedMemScheme, _WatchedWorkers
-from torchrl_csac.recipe.config import ConfigError, validate
-from torchrl_csac.recipe.errors import StartupError
-from torchrl_csac.recipe.runs import LOCK_NAME, RunFolderInUse, RunFolderLock, refuse_earlier_checkpoints
+from csac_recipe.collectors import CollectorWorkerError, _WatchedSharedMemScheme, _WatchedWorkers
+from csac_recipe.config import ConfigError, validate
+from csac_recipe.errors import StartupError
+from csac_recipe.runs import LOCK_NAME, RunFolderInUse, RunFolderLock, refuse_earlier_checkpoints
 
 CHOICES = {"env": "pendulum", "loss": "csac", "collector": "single", "replay_buffer": "tensor", "optim": "adam",
            "network": "mlp", "logger": "csv", "eval": "default", "checkpoint": "default"}
 #: A new run's folder check, run as a Hydra callback (so that Hydra writes no .hydra/ into a refused folder).
-CALLBACK = "+hydra.callbacks.run_folder._target_=torchrl_csac.recipe.runs.RunFolderCallback"
+CALLBACK = "+hydra.callbacks.run_folder._target_=csac_recipe.runs.RunFolderCallback"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -74,9 +74,9 @@ CALLBACK = "+hydra.callbacks.run_folder._target_=torchrl_csac.recipe.runs.RunFol
 def _save_checkpoints(folder: Path, steps=(200, 400), *, choices=CHOICES, overrides=()) -> Path:
     """Checkpoints of the recipe's own components (TINY's networks, CSAC), one per step, as a
     run writes them: ``<folder>/checkpoints/checkpoint-<step>``."""
-    from torchrl_csac.recipe.envs import make_env
-    from torchrl_csac.recipe.losses import make_loss, make_optimizer
-    from torchrl_csac.recipe.models import make_actor_critic
+    from csac_recipe.envs import make_env
+    from csac_recipe.losses import make_loss, make_optimizer
+    from csac_recipe.models import make_actor_critic
 
     cfg = compose(*TINY, *overrides)
     plain = validate(cfg)
@@ -356,7 +356,7 @@ def test_a_fork_points_its_checkpoint_at_its_own_run_folder_and_the_checkpoint_s
 
 
 def _hold_lock(folder: Path) -> subprocess.Popen:
-    code = ("import sys, time; from torchrl_csac.recipe.runs import RunFolderLock; "
+    code = ("import sys, time; from csac_recipe.runs import RunFolderLock; "
             f"RunFolderLock({str(folder)!r}).acquire(); print('held', flush=True); time.sleep(600)")
     proc = subprocess.Popen([sys.executable, "-c", code], env=env(), stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "held"
@@ -690,7 +690,7 @@ def test_a_new_run_into_a_finished_runs_folder_is_refused_before_hydra_writes_in
 def test_a_resumed_run_purges_the_logged_steps_after_its_checkpoint(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    from torchrl_csac.recipe.loggers import make_logger
+    from csac_recipe.loggers import make_logger
 
     for backend in ("tensorboard", "csv"):
         cfg = {"backend": backend, "subdir": backend, "exp_name": "x", "every_frames": 100}

@@ -20,7 +20,7 @@ from recipe_helpers import TINY, TRAIN, compose, env
 from tensordict import NonTensorData, TensorDict
 from test_reliability import _ckpt, _one_error, _save_checkpoints
 
-from torchrl_csac.recipe.checkpoint import (
+from csac_recipe.checkpoint import (
     INVENTORY,
     CheckpointRefused,
     DataOnlyStateDictAdapter,
@@ -30,8 +30,8 @@ from torchrl_csac.recipe.checkpoint import (
     make_checkpointer,
     write_inventory,
 )
-from torchrl_csac.recipe.config import validate
-from torchrl_csac.recipe.replay import make_replay_buffer
+from csac_recipe.config import validate
+from csac_recipe.replay import make_replay_buffer
 
 
 class Payload:

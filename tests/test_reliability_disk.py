@@ -17,7 +17,7 @@ import torch
 from recipe_helpers import TINY, TRAIN, env
 from test_reliability import _one_error
 
-from torchrl_csac.recipe.checkpoint import CheckpointNotWritten, check_checkpoint, make_checkpointer
+from csac_recipe.checkpoint import CheckpointNotWritten, check_checkpoint, make_checkpointer
 
 
 @pytest.fixture
@@ -70,7 +70,7 @@ def test_a_failed_checkpoint_write_names_the_folder_and_keeps_the_previous_one(t
     """An ENOSPC the space check did not foresee (another process filled the disk meanwhile)."""
     import errno
 
-    import torchrl_csac.recipe.checkpoint as ckpt_module
+    import csac_recipe.checkpoint as ckpt_module
 
     checkpointer = make_checkpointer({"every_frames": 1, "keep_last": 2, "include_replay_buffer": False},
                                      directory=tmp_path / "checkpoints", loss=torch.nn.Linear(4, 4), optimizer=None,
@@ -93,7 +93,7 @@ def test_a_memmap_replay_buffer_that_does_not_fit_fails_in_one_line_not_with_sig
     code = textwrap.dedent(f"""
         import torch
         from tensordict import TensorDict
-        from torchrl_csac.recipe.replay import make_replay_buffer, ReplayBufferNoSpace
+        from csac_recipe.replay import make_replay_buffer, ReplayBufferNoSpace
         cfg = dict(storage="lazy_memmap", size=200000, prioritized=False, emphasize_recent=False, batch_size=32,
                    prefetch=0, alpha=0.6, beta=0.4, recent_eta=0.996, recent_min=5000)
         buffer = make_replay_buffer(cfg, run_dir={str(folder)!r})

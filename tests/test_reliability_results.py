@@ -11,7 +11,7 @@ pytest.importorskip("matplotlib")
 
 from test_results import CLI, flat, make_run  # noqa: E402
 
-from torchrl_csac.recipe import results as R  # noqa: E402
+from csac_recipe import results as R  # noqa: E402
 
 
 @pytest.mark.parametrize("damage", ["malformed_yaml", "unreadable_csv"])

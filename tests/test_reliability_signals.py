@@ -13,7 +13,7 @@ import pytest
 from recipe_helpers import TINY, TRAIN, env
 from test_reliability import _kill, _one_error, _start
 
-from torchrl_csac.recipe.checkpoint import read_run_state
+from csac_recipe.checkpoint import read_run_state
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

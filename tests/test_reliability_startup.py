@@ -15,8 +15,8 @@ import pytest
 from recipe_helpers import CONF, TINY, TRAIN, compose, env
 from test_reliability import _ckpt, _one_error, _save_checkpoints
 
-from torchrl_csac.recipe.checkpoint import refuse_shape_changes, resumed_run_config
-from torchrl_csac.recipe.config import MAX_POPULATION, MAX_SEED, ConfigError, validate
+from csac_recipe.checkpoint import refuse_shape_changes, resumed_run_config
+from csac_recipe.config import MAX_POPULATION, MAX_SEED, ConfigError, validate
 
 
 @pytest.mark.parametrize("override", [

@@ -14,8 +14,8 @@ import pytest
 from recipe_helpers import TINY, TRAIN, collector_workers, env
 from test_reliability import _kill, _one_error, _start
 
-from torchrl_csac.recipe.checkpoint import read_run_state
-from torchrl_csac.recipe.collectors import CollectorWorkerError, _WatchedWorkers
+from csac_recipe.checkpoint import read_run_state
+from csac_recipe.collectors import CollectorWorkerError, _WatchedWorkers
 
 
 class _QueueBatchLoop:

@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("rliable")
 pytest.importorskip("matplotlib")
 
-from torchrl_csac.recipe import results as R  # noqa: E402
+from csac_recipe import results as R  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CLI = ROOT / "recipes" / "results.py"

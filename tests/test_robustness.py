@@ -1,5 +1,5 @@
 """Evaluating checkpoints over a grid of dynamics (``recipes/robustness.py``,
-``torchrl_csac.recipe.robustness``, ``torchrl_csac.dynamics.ModelScaler``)."""
+``csac_recipe.robustness``, ``torchrl_csac.dynamics.ModelScaler``)."""
 from __future__ import annotations
 
 import csv
@@ -11,11 +11,10 @@ from recipe_helpers import ROOT, TINY, train_in_process
 
 pytest.importorskip("mujoco", reason="the dynamics grid needs MuJoCo (gymnasium[mujoco])")
 
-from torchrl_csac.dynamics import ModelScaler, mujoco_models  # noqa: E402
-from torchrl_csac.recipe.envs import make_env  # noqa: E402
-from torchrl_csac.recipe.errors import StartupError  # noqa: E402
-from torchrl_csac.recipe.evaluation import evaluate_checkpoint  # noqa: E402
-from torchrl_csac.recipe.robustness import (  # noqa: E402
+from csac_recipe.envs import make_env  # noqa: E402
+from csac_recipe.errors import StartupError  # noqa: E402
+from csac_recipe.evaluation import evaluate_checkpoint  # noqa: E402
+from csac_recipe.robustness import (  # noqa: E402
     CSV_COLUMNS,
     PRESETS,
     Grid,
@@ -26,6 +25,7 @@ from torchrl_csac.recipe.robustness import (  # noqa: E402
     read_grid_csv,
     write_grid_csv,
 )
+from torchrl_csac.dynamics import ModelScaler, mujoco_models  # noqa: E402
 
 CHECKPOINT = "checkpoints/checkpoint-000000000200"
 # HalfCheetah with 50-step episodes and 10 updates: a checkpoint in seconds. The policies need

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from recipe_helpers import ROOT, TINY, TRAIN, compose, csv_scalar, env, run_train
 
-from torchrl_csac.recipe.checkpoint import read_run_state, resolve_checkpoint_path
+from csac_recipe.checkpoint import read_run_state, resolve_checkpoint_path
 
 
 def _missing(module: str) -> bool:
@@ -207,7 +207,7 @@ def test_ray_worker_that_cannot_build_its_env_fails_with_the_cause():
     exception comes back as the one-line cause."""
     from torch import nn
 
-    from torchrl_csac.recipe.distributed import CollectorWorkerError, make_ray_collector
+    from csac_recipe.distributed import CollectorWorkerError, make_ray_collector
 
     def broken_env():  # defined here, so that it is pickled by value to the worker
         raise RuntimeError("no MuJoCo on this node")

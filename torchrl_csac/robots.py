@@ -1,7 +1,7 @@
 """Robot tasks as TorchRL envs: panda-gym's PandaReach and PyFlyt's QuadX-Waypoints.
 
 Both factories return a ``TransformedEnv`` shaped like the MuJoCo envs of
-:mod:`torchrl_csac.recipe.envs`: one flat float32 ``"observation"`` entry for the MLP policy, a float32
+:mod:`csac_recipe.envs`: one flat float32 ``"observation"`` entry for the MLP policy, a float32
 action, and the same transforms (``InitTracker``, ``StepCounter`` as the time-limit truncation,
 ``DoubleToFloat``, ``RewardSum``). On top of that the task's ``info`` flags are read into
 tensordict entries (shape ``[*batch, 1]``, like ``done``), through TorchRL's info-dict reader

@@ -33,7 +33,7 @@ sys.path.insert(0, str(STUDY))
 
 from curves import expand  # noqa: E402
 
-from torchrl_csac.recipe.results import EVAL_TAG, read_curves_csv, read_scalars  # noqa: E402
+from csac_recipe.results import EVAL_TAG, read_curves_csv, read_scalars  # noqa: E402
 
 RUNS = Path("benchmarks") / "sample_efficiency" / "runs"  # inside --root
 OLD_DEFAULTS = STUDY / "sets" / "old_defaults"

@@ -20,9 +20,9 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from torchrl_csac.recipe.checkpoint import load_run
-from torchrl_csac.recipe.envs import env_id
-from torchrl_csac.recipe.evaluation import run_name
+from csac_recipe.checkpoint import load_run
+from csac_recipe.envs import env_id
+from csac_recipe.evaluation import run_name
 
 
 def play(policy, env_name: str, members: int, *, episodes: int, seed: int, max_steps: int) -> list[dict[str, float]]:

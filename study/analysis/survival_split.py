@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 from omegaconf import OmegaConf
 
-from torchrl_csac.recipe.results import EVAL_TAG, discover_runs, final_returns
+from csac_recipe.results import EVAL_TAG, discover_runs, final_returns
 
 LENGTH_TAG = "eval/length"
 _REWARD_FIELDS = ("_healthy_reward", "_forward_reward_weight", "_ctrl_cost_weight", "_terminate_when_unhealthy")

@@ -1,5 +1,5 @@
 # TorchRL's config-only SAC recipe (sota-implementations/sac_trainer layout), shrunk to Pendulum.
-# The only CSAC-specific line is `loss@loss: csac` (after `import torchrl_csac.recipe.trainer_configs`).
+# The only CSAC-specific line is `loss@loss: csac` (after `import csac_recipe.trainer_configs`).
 defaults:
   - transform@transform0: step_counter
   - transform@transform1: double_to_float

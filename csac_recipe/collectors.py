@@ -2,7 +2,7 @@
 
 ``collector.type=single`` steps the env in the training process. The two multi-process kinds run
 ``num_workers`` worker processes with ``envs_per_worker`` serial envs each; ``ray`` runs them as
-Ray actors, locally or on a cluster (``torchrl_csac.recipe.distributed``). After every round of updates
+Ray actors, locally or on a cluster (``csac_recipe.distributed``). After every round of updates
 the recipe calls :func:`sync_weights`, which pushes the trained policy weights to wherever the
 collector runs its copy of the policy (a no-op copy for ``single``).
 
@@ -25,8 +25,8 @@ from torch import nn
 from torchrl.collectors import BaseCollector, Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
-from torchrl_csac.recipe.envs import env_factory, make_env
-from torchrl_csac.recipe.errors import LearnerIntact
+from csac_recipe.envs import env_factory, make_env
+from csac_recipe.errors import LearnerIntact
 
 __all__ = ["COLLECTORS", "CollectorStopped", "CollectorWorkerError", "make_collector", "shutdown", "sync_weights"]
 
@@ -276,7 +276,7 @@ def make_collector(
         return Collector(env, policy, **common)
     factory = env_factory(env_cfg, num_envs=envs_per_worker, frame_counter=frame_counter)
     if kind == "ray":
-        from torchrl_csac.recipe.distributed import make_ray_collector
+        from csac_recipe.distributed import make_ray_collector
 
         collector = make_ray_collector(
             collector_cfg, factory, policy, total_frames=total_frames,

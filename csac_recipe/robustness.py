@@ -7,7 +7,7 @@ deterministic policy for ``episodes`` episodes, the members of a population step
 the batched env, as the recipe's own evaluation does. Point ``p`` (in :meth:`Grid.points` order)
 is seeded with ``seed + p`` for every checkpoint, so all arms meet the same initial states at
 the same point: the comparison is paired. At scales of 1.0 a point is the ordinary evaluation
-(:func:`~torchrl_csac.recipe.evaluation.evaluate_checkpoint`) with that seed.
+(:func:`~csac_recipe.evaluation.evaluate_checkpoint`) with that seed.
 
     rows = evaluate_grid("RUN/checkpoints", PRESETS["rrls-halfcheetah-2d"].grid, episodes=1)
     write_grid_csv(rows, "robustness/robustness.csv")
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from torchrl_csac.recipe.errors import StartupError
+from csac_recipe.errors import StartupError
 
 __all__ = [
     "CSV_COLUMNS", "Grid", "PRESETS", "Preset", "evaluate_grid", "member_scores", "arm_summary",
@@ -143,7 +143,7 @@ def evaluate_grid(
         episodes (int): episodes per member and grid point. Defaults to ``1``.
         seed (int): the seed of point 0; point ``p`` is seeded with ``seed + p``. Defaults to ``0``.
         action (str): the deterministic action, ``"mean"`` or ``"mode"``
-            (:func:`~torchrl_csac.recipe.models.evaluation_policy`). Defaults to ``"mean"``.
+            (:func:`~csac_recipe.models.evaluation_policy`). Defaults to ``"mean"``.
         task (str, optional): refuse a checkpoint of another task (a preset's). Defaults to no check.
         log (callable, optional): called with a line after each grid point. Defaults to silence.
 
@@ -151,12 +151,12 @@ def evaluate_grid(
     member's training ``seed``, and ``return`` of that one episode. A run trained under a
     friction shift (``env.shift``) is evaluated on its nominal model: the grid sets the dynamics.
     """
+    from csac_recipe.checkpoint import load_run
+    from csac_recipe.envs import env_id, make_env
+    from csac_recipe.evaluation import ACTIONS, checkpoint_frames
+    from csac_recipe.models import evaluation_policy
+    from csac_recipe.population import evaluate_members
     from torchrl_csac.dynamics import ModelScaler, mujoco_models
-    from torchrl_csac.recipe.checkpoint import load_run
-    from torchrl_csac.recipe.envs import env_id, make_env
-    from torchrl_csac.recipe.evaluation import ACTIONS, checkpoint_frames
-    from torchrl_csac.recipe.models import evaluation_policy
-    from torchrl_csac.recipe.population import evaluate_members
 
     if action not in ACTIONS:
         raise StartupError(f"action={action!r}: allowed are {', '.join(ACTIONS)}")
@@ -290,7 +290,7 @@ def arm_summary(
 ) -> list[dict[str, Any]]:
     """Per arm (env, checkpoint budget, algorithm): the IQM over its members of the average and
     of the worst-case return, each with its 95 % stratified-bootstrap CI, and P(arm > ``baseline``)
-    of each with its CI (:mod:`torchrl_csac.recipe.results`'s statistics; NaN when the env and
+    of each with its CI (:mod:`csac_recipe.results`'s statistics; NaN when the env and
     budget have no ``baseline`` arm, or for the baseline itself).
 
     Keyword Args:
@@ -298,7 +298,7 @@ def arm_summary(
         reps (int): bootstrap replications. Defaults to ``50_000``.
         seed (int): seed of the bootstrap. Defaults to ``0``.
     """
-    from torchrl_csac.recipe.results import iqm_with_ci, probability_of_improvement
+    from csac_recipe.results import iqm_with_ci, probability_of_improvement
 
     arms: dict[tuple, list[Mapping[str, Any]]] = defaultdict(list)
     for row in members:
@@ -369,7 +369,7 @@ def plot_heatmaps(rows: Sequence[Mapping[str, Any]], out_dir: str | Path, *, bod
     budget share one colour scale. A grid with one mass scale is a single row."""
     import matplotlib
 
-    from torchrl_csac.recipe.results import _slug  # the file names the results tool gives its figures
+    from csac_recipe.results import _slug  # the file names the results tool gives its figures
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

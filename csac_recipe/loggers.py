@@ -11,7 +11,7 @@ from typing import Any
 
 from torchrl.record.loggers import Logger, TensorboardLogger, get_logger
 
-from torchrl_csac.recipe.errors import LearnerIntact
+from csac_recipe.errors import LearnerIntact
 
 __all__ = ["LOGGERS", "LoggerNotWritten", "WriteGuardedLogger", "make_logger", "PhaseTimer", "ResumedTensorboardLogger",
            "TrainingMetrics"]

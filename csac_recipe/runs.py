@@ -8,8 +8,8 @@
    ``kill -9``), so a killed run's lock file never blocks a resume;
 2. a new run refuses a run folder that already holds an earlier run's checkpoints;
 3. with ``resume=``, locks the resumed run's folder too, finds its checkpoint and verifies it
-   before reading anything (:func:`torchrl_csac.recipe.checkpoint.find_checkpoint`), then builds
-   the config (:func:`torchrl_csac.recipe.checkpoint.resumed_run_config`);
+   before reading anything (:func:`csac_recipe.checkpoint.find_checkpoint`), then builds
+   the config (:func:`csac_recipe.checkpoint.resumed_run_config`);
 4. validates the config (with the resumed frame count: a run must have frames left to learn);
 5. only then changes files: sets aside the checkpoints newer than the resumed one and removes
    leftovers of an interrupted save.
@@ -33,7 +33,7 @@ from typing import Any
 
 from hydra.experimental.callback import Callback
 
-from torchrl_csac.recipe.errors import Interrupted, StartupError
+from csac_recipe.errors import Interrupted, StartupError
 
 __all__ = ["LOCK_NAME", "Run", "RunFolderCallback", "RunFolderInUse", "RunFolderLock", "remove_if_unused", "start_run"]
 
@@ -180,7 +180,7 @@ class RunFolderCallback(Callback):
         hydra:
           callbacks:
             run_folder:
-              _target_: torchrl_csac.recipe.runs.RunFolderCallback
+              _target_: csac_recipe.runs.RunFolderCallback
     """
 
     def __init__(self) -> None:
@@ -189,7 +189,7 @@ class RunFolderCallback(Callback):
     def on_run_start(self, config, **kwargs) -> None:
         from omegaconf import OmegaConf
 
-        from torchrl_csac.recipe.errors import one_line_errors
+        from csac_recipe.errors import one_line_errors
 
         try:
             run_dir = Path(str(OmegaConf.select(config, "hydra.run.dir", throw_on_resolution_failure=True)))
@@ -213,7 +213,7 @@ class RunFolderCallback(Callback):
 
 def refuse_earlier_checkpoints(run_dir: Path) -> None:
     """A new run does not start in a run folder that holds an earlier run's checkpoints."""
-    from torchrl_csac.recipe.checkpoint import checkpoints_in
+    from csac_recipe.checkpoint import checkpoints_in
 
     found = checkpoints_in(run_dir / "checkpoints")
     if found:
@@ -251,7 +251,7 @@ def start_run(cfg, hydra_cfg, conf_dir: str | Path):
     from hydra.utils import to_absolute_path
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.checkpoint import (
+    from csac_recipe.checkpoint import (
         config_groups,
         find_checkpoint,
         is_checkpoint_path,
@@ -261,7 +261,7 @@ def start_run(cfg, hydra_cfg, conf_dir: str | Path):
         remove_leftovers,
         resumed_run_config,
     )
-    from torchrl_csac.recipe.config import validate
+    from csac_recipe.config import validate
 
     run_dir = Path(hydra_cfg.runtime.output_dir)
     locks: list[RunFolderLock] = []

@@ -28,7 +28,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from torchrl_csac.recipe.config import PRIOR_KEYS
+from csac_recipe.config import PRIOR_KEYS
 
 __all__ = [
     "EVAL_TAG", "KL_TAG", "BETA_TAG", "Run", "GroupSummary",

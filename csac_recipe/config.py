@@ -15,7 +15,7 @@ here. Everything else reads from this module:
 - :func:`validate` = :func:`check` (types and ranges by pydantic, then the rules between keys),
   :func:`resolve_auto` (the ``auto`` values), then the rules on the resolved values.
 - ``docs/recipe.md``'s key tables are :func:`doc_tables`' output
-  (``python -m torchrl_csac.recipe.config --write docs/recipe.md``; a test keeps the page current).
+  (``python -m csac_recipe.config --write docs/recipe.md``; a test keeps the page current).
 """
 import importlib.util
 import inspect
@@ -28,14 +28,14 @@ from typing import Annotated, Any, Literal, Union, get_args, get_origin
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, create_model, field_validator
 from pydantic.fields import FieldInfo
 
+from csac_recipe.collectors import COLLECTORS
+from csac_recipe.loggers import LOGGERS
+from csac_recipe.losses import VALUE_ESTIMATORS
+from csac_recipe.models import ACTIVATIONS, EVAL_ACTIONS, SCALE_MAPPINGS
+from csac_recipe.replay import STORAGES
 from torchrl_csac.objectives import _checks
 from torchrl_csac.objectives.csac import CSACLoss
 from torchrl_csac.objectives.discrete_csac import DiscreteCSACLoss
-from torchrl_csac.recipe.collectors import COLLECTORS
-from torchrl_csac.recipe.loggers import LOGGERS
-from torchrl_csac.recipe.losses import VALUE_ESTIMATORS
-from torchrl_csac.recipe.models import ACTIVATIONS, EVAL_ACTIONS, SCALE_MAPPINGS
-from torchrl_csac.recipe.replay import STORAGES
 
 __all__ = [
     "ConfigError", "RecipeConfig", "LOSS_SCHEMAS", "ENV_SCHEMAS", "GROUP_SCHEMAS", "PRIOR_KEYS",
@@ -602,7 +602,7 @@ def _check_rules(cfg: dict[str, Any], resumed_frames: int) -> None:
         _fail("replay_buffer.prefetch", rb["prefetch"], "0 with replay_buffer.emphasize_recent=true (ERE counts "
               "the updates of a phase; batches drawn ahead would belong to the wrong update)")
     if rb["prioritized"]:
-        from torchrl_csac.recipe.replay import prioritized_available
+        from csac_recipe.replay import prioritized_available
 
         if not prioritized_available():
             raise ConfigError(
@@ -647,7 +647,7 @@ def _check_rules(cfg: dict[str, Any], resumed_frames: int) -> None:
 
 
 def _check_ray(cfg: dict[str, Any]) -> None:
-    from torchrl_csac.recipe.distributed import ray_available
+    from csac_recipe.distributed import ray_available
 
     ray_cfg = cfg["collector"]["ray"]
     if not ray_available():
@@ -706,7 +706,7 @@ def _check_env(cfg: dict[str, Any]) -> None:
             _fail("env.builder", builder, f"an installed {package}: pip install -e '.[robots]'")
         return
     if env_cfg["shift"]["at_frames"] is not None:
-        from torchrl_csac.recipe.envs import MUJOCO_TASKS
+        from csac_recipe.envs import MUJOCO_TASKS
 
         if env_cfg["task"] not in MUJOCO_TASKS:
             _fail("env.shift.at_frames", env_cfg["shift"]["at_frames"],
@@ -941,7 +941,7 @@ def update_doc(text: str) -> str:
     return re.sub(r"<!-- schema:([\w-]+) -->\n.*?<!-- /schema -->", replace, text, flags=re.S)
 
 
-if __name__ == "__main__":  # python -m torchrl_csac.recipe.config [--write docs/recipe.md]
+if __name__ == "__main__":  # python -m csac_recipe.config [--write docs/recipe.md]
     import sys
     from pathlib import Path
 

@@ -11,7 +11,7 @@ from tensordict import TensorDict
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import PrioritizedSampler, RandomSampler
 
-from torchrl_csac.recipe.errors import RecipeError
+from csac_recipe.errors import RecipeError
 from torchrl_csac.samplers import EmphasizeRecentSampler
 from torchrl_csac.transforms import NStepTransform
 
@@ -73,7 +73,7 @@ class DataOnlyReplayBuffer(TensorDictReplayBuffer):
 
     TorchRL pickles the prefetch queue (``prefetch.pkl``) into every dump, even an empty one, and
     loading a pickle runs whatever code it names: a checkpoint holding one is refused
-    (:func:`torchrl_csac.recipe.checkpoint.refuse_code`). Here the queue is saved as JSON
+    (:func:`csac_recipe.checkpoint.refuse_code`). Here the queue is saved as JSON
     (``prefetch.json``) and its batches as memory-mapped tensordicts (``prefetch/<i>``), read back
     with pickle disabled."""
 

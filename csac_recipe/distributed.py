@@ -26,7 +26,7 @@ from typing import Any
 from torch import nn
 from torchrl.collectors.distributed import RayCollector
 
-from torchrl_csac.recipe.collectors import CollectorWorkerError
+from csac_recipe.collectors import CollectorWorkerError
 
 __all__ = ["BoundedRayCollector", "CollectorWorkerError", "ray_available", "make_ray_collector"]
 
@@ -51,7 +51,7 @@ def make_ray_collector(
     Args:
         collector_cfg: the ``collector`` group, with its ``ray`` block (``address``, ``sync``,
             ``cpus_per_worker``, ``gpus_per_worker``, ``object_store_mb``, ``timeout_s``).
-        env_factory: a picklable env constructor (``torchrl_csac.recipe.envs.env_factory``); each worker
+        env_factory: a picklable env constructor (``csac_recipe.envs.env_factory``); each worker
             steps the ``envs_per_worker`` serial envs it builds.
         policy: the exploration policy; a copy goes to each worker.
         total_frames: frames the collector yields.

@@ -19,8 +19,8 @@ import torch
 from tensordict import TensorDictBase
 from torch import nn
 
-from torchrl_csac.recipe.loggers import TrainingMetrics, make_logger
-from torchrl_csac.recipe.replay import make_replay_buffer
+from csac_recipe.loggers import TrainingMetrics, make_logger
+from csac_recipe.replay import make_replay_buffer
 
 
 class Members:
@@ -95,7 +95,7 @@ class MemberReplayBuffers:
     """
 
     def __init__(self, rb_cfg: Mapping[str, Any], members: int, **buffer_kwargs):
-        """``buffer_kwargs``: :func:`~torchrl_csac.recipe.replay.make_replay_buffer`'s, for each member's buffer."""
+        """``buffer_kwargs``: :func:`~csac_recipe.replay.make_replay_buffer`'s, for each member's buffer."""
         self.buffers = [make_replay_buffer(rb_cfg, **buffer_kwargs) for _ in range(members)]
 
     def extend(self, batch: TensorDictBase) -> None:
@@ -181,10 +181,10 @@ def evaluate_population(env, policy, *, members: int, episodes: int, max_steps: 
 
 def evaluate_members(env, policy, *, members: int, episodes: int, max_steps: int) -> list[dict[str, float]]:
     """Each member's evaluation scalars: :func:`evaluate_population` for a population, the single
-    run's :func:`~torchrl_csac.recipe.envs.evaluate` (one dict in a list) otherwise."""
+    run's :func:`~csac_recipe.envs.evaluate` (one dict in a list) otherwise."""
     if members > 1:
         return evaluate_population(env, policy, members=members, episodes=episodes, max_steps=max_steps)
-    from torchrl_csac.recipe.envs import evaluate
+    from csac_recipe.envs import evaluate
 
     return [evaluate(env, policy, episodes=episodes, max_steps=max_steps)]
 

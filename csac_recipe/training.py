@@ -7,7 +7,7 @@
             sum(loss_*).backward(); optimizer.step(); target_critics.soft_update()
         push weights to the collector; evaluate, log, checkpoint every N frames
 
-A single run and a population (``population=K``) share this loop: :class:`~torchrl_csac.recipe.population.Members`
+A single run and a population (``population=K``) share this loop: :class:`~csac_recipe.population.Members`
 picks each component for K once (one replay buffer or one per member, one logger or one per
 member folder), and the loop sees every batch with its member dim first (``[K, T]``, K = 1 for a
 single run).
@@ -26,13 +26,12 @@ import torch
 import tqdm
 from torchrl.checkpoint import StopOnSignal
 
-from torchrl_csac.dynamics import make_frame_counter
-from torchrl_csac.recipe.checkpoint import make_checkpointer, read_run_state
-from torchrl_csac.recipe.collectors import make_collector, shutdown, sync_weights
-from torchrl_csac.recipe.envs import make_env
-from torchrl_csac.recipe.errors import LearnerIntact, RecipeError, command_line, one_line_errors, stopped_status
-from torchrl_csac.recipe.loggers import PhaseTimer
-from torchrl_csac.recipe.losses import (
+from csac_recipe.checkpoint import make_checkpointer, read_run_state
+from csac_recipe.collectors import make_collector, shutdown, sync_weights
+from csac_recipe.envs import make_env
+from csac_recipe.errors import LearnerIntact, RecipeError, command_line, one_line_errors, stopped_status
+from csac_recipe.loggers import PhaseTimer
+from csac_recipe.losses import (
     apply_learning_rates,
     compile_update,
     loss_terms,
@@ -41,8 +40,9 @@ from torchrl_csac.recipe.losses import (
     population_scale,
     q_means,
 )
-from torchrl_csac.recipe.models import evaluation_policy, make_actor_critic
-from torchrl_csac.recipe.population import Members, nonfinite_members
+from csac_recipe.models import evaluation_policy, make_actor_critic
+from csac_recipe.population import Members, nonfinite_members
+from torchrl_csac.dynamics import make_frame_counter
 
 __all__ = ["CONF_DIR", "NonFiniteLoss", "cli", "main", "make_update", "train"]
 
@@ -50,10 +50,10 @@ __all__ = ["CONF_DIR", "NonFiniteLoss", "cli", "main", "make_update", "train"]
 def _conf_dir() -> str:
     """The recipe's ``conf/``: shipped inside the installed package (a wheel), or the checkout's
     top-level ``conf/`` (an editable install, or ``recipes/train.py`` run from a checkout)."""
-    packaged = resources.files("torchrl_csac.recipe") / "conf"
+    packaged = resources.files("csac_recipe") / "conf"
     if packaged.is_dir():
         return str(packaged)
-    return str(Path(__file__).resolve().parents[2] / "conf")
+    return str(Path(__file__).resolve().parents[1] / "conf")
 
 
 CONF_DIR = _conf_dir()
@@ -132,9 +132,9 @@ def seed_everything(seed: int) -> None:
 
 
 def train(cfg: dict, *, run_dir: str, saved_cfg: dict | None = None, resume_path=None, choices=None) -> dict:
-    """Run the recipe on a validated config (``torchrl_csac.recipe.config.validate``); return a summary.
+    """Run the recipe on a validated config (``csac_recipe.config.validate``); return a summary.
 
-    ``resume_path``: a verified checkpoint to continue (``torchrl_csac.recipe.checkpoint.find_checkpoint``);
+    ``resume_path``: a verified checkpoint to continue (``csac_recipe.checkpoint.find_checkpoint``);
     ``choices``: the config-group choices, recorded in every checkpoint."""
     if cfg["threads"]:
         torch.set_num_threads(cfg["threads"])
@@ -361,7 +361,7 @@ def main(cfg) -> None:
     """The command line's body, given Hydra's composed config."""
     from hydra.core.hydra_config import HydraConfig
 
-    from torchrl_csac.recipe.runs import start_run
+    from csac_recipe.runs import start_run
 
     # One line per error (TORCHRL_CSAC_DEBUG=1: the traceback too). start_run locks the run folder,
     # verifies the checkpoint to resume and validates the config before anything is written.
@@ -386,7 +386,7 @@ def hydra_main():
     """``main`` under ``@hydra.main`` with the recipe's ``conf/`` (every Hydra override and flag)."""
     import hydra
 
-    from torchrl_csac.recipe.config import register as register_schema
+    from csac_recipe.config import register as register_schema
 
     register_schema()  # conf/ composes from the schema's defaults
     return hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")(main)

@@ -51,7 +51,7 @@ def error_line(err: BaseException) -> str:
     path, or the type and first line of anything else."""
     from torchrl.checkpoint import CheckpointError
 
-    from torchrl_csac.recipe.config import ConfigError
+    from csac_recipe.config import ConfigError
 
     if isinstance(err, (RecipeError, ConfigError)):
         text = str(err)
@@ -74,7 +74,7 @@ def stopped_status(stopped_by: str) -> int:
 
 
 def exit_status(err: BaseException) -> int:
-    from torchrl_csac.recipe.config import ConfigError
+    from csac_recipe.config import ConfigError
 
     if isinstance(err, ConfigError):
         return 2
@@ -163,7 +163,7 @@ def _remove_unused_run_folder(err: Interrupted) -> None:
     if err.run_folder is None:
         return
     try:
-        from torchrl_csac.recipe.runs import remove_if_unused
+        from csac_recipe.runs import remove_if_unused
 
         folder, subdir, log_name = err.run_folder
         remove_if_unused(folder, hydra_subdir=subdir, log_name=log_name)

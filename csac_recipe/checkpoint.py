@@ -53,7 +53,7 @@ from torchrl.checkpoint import (
     resume_config,
 )
 
-from torchrl_csac.recipe.errors import RecipeError, StartupError
+from csac_recipe.errors import RecipeError, StartupError
 
 __all__ = [
     "CheckpointDamaged", "CheckpointNotWritten", "CheckpointRefused", "DATA_SUFFIXES", "INVENTORY",
@@ -651,7 +651,7 @@ def _compose(overrides: list[str], conf_dir):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from torchrl_csac.recipe.config import register
+    from csac_recipe.config import register
 
     register()
     if GlobalHydra.instance().is_initialized():
@@ -677,7 +677,7 @@ def resumed_run_config(composed, checkpoint: str | Path, overrides: Sequence[str
     """
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.config import ConfigError
+    from csac_recipe.config import ConfigError
 
     groups = config_groups(conf_dir)
     given, values = split_overrides(overrides, groups)
@@ -723,7 +723,7 @@ def refuse_shape_changes(plain: Mapping[str, Any], checkpoint: str | Path) -> No
     of another shape, after the run started. Raises ``ConfigError`` naming the key."""
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.config import ConfigError
+    from csac_recipe.config import ConfigError
 
     saved = Checkpoint.read_component(checkpoint, "config", default=None)
     if not isinstance(saved, Mapping):
@@ -765,7 +765,7 @@ def complete_resumed_config(resumed, composed, conf_dir: str | Path):
     """
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.config import defaults, section_schema
+    from csac_recipe.config import defaults, section_schema
 
     optioned = {d.name for d in Path(conf_dir).iterdir() if d.is_dir() and len(list(d.glob("*.yaml"))) > 1}
     config = OmegaConf.to_container(resumed, resolve=False)
@@ -799,10 +799,10 @@ def load_run(path: str | Path, *, device: str = "cpu"):
     """
     from omegaconf import OmegaConf
 
-    from torchrl_csac.recipe.config import validate
-    from torchrl_csac.recipe.envs import make_env
-    from torchrl_csac.recipe.losses import make_loss
-    from torchrl_csac.recipe.models import make_actor_critic
+    from csac_recipe.config import validate
+    from csac_recipe.envs import make_env
+    from csac_recipe.losses import make_loss
+    from csac_recipe.models import make_actor_critic
 
     path = resolve_checkpoint_path(path)
     cfg = validate(OmegaConf.create(Checkpoint.read_component(path, "config")))

@@ -10,7 +10,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from torchrl_csac.recipe.errors import StartupError
+from csac_recipe.errors import StartupError
 
 ACTIONS = ("mean", "mode")
 
@@ -24,7 +24,7 @@ def run_name(path: str | Path) -> str:
 
 def checkpoint_frames(path: str | Path) -> int:
     """The env frames a checkpoint was saved at."""
-    from torchrl_csac.recipe.checkpoint import read_run_state
+    from csac_recipe.checkpoint import read_run_state
 
     return int(read_run_state(path)["frames"])
 
@@ -39,10 +39,10 @@ def evaluate_checkpoint(
     and action: ``env``, ``loss``, ``seed`` (the member's training seed), ``frames``, ``action``,
     ``return`` (mean of ``episodes`` episodes), ``return_std`` and ``length``.
     """
-    from torchrl_csac.recipe.checkpoint import load_run
-    from torchrl_csac.recipe.envs import env_id, make_env
-    from torchrl_csac.recipe.models import evaluation_policy
-    from torchrl_csac.recipe.population import evaluate_members
+    from csac_recipe.checkpoint import load_run
+    from csac_recipe.envs import env_id, make_env
+    from csac_recipe.models import evaluation_policy
+    from csac_recipe.population import evaluate_members
 
     for action in actions:
         if action not in ACTIONS:
