@@ -157,7 +157,7 @@ class TD3LossConfig(LossConfig):
 
 #: Keywords of CSAC's losses that the recipe sets itself: ``compute_kl=False`` builds ``loss=sac``
 #: for a population, ``num_members`` is ``population``.
-_SET_BY_THE_RECIPE = frozenset({"value_network", "compute_kl", "num_members"})
+_SET_BY_THE_RECIPE = frozenset({"compute_kl", "num_members"})
 
 
 def _docstring_help(cls: type) -> dict[str, str]:
@@ -193,8 +193,7 @@ def loss_keys(cls: type, base: type[Section]) -> dict[str, tuple[Any, FieldInfo]
     for name, param in inspect.signature(cls.__init__).parameters.items():
         if param.kind is not param.KEYWORD_ONLY or name in _SET_BY_THE_RECIPE or name in base.model_fields:
             continue
-        fields[name] = (hints[name], Field(param.default, description=helps.get(name, ""),
-                                           json_schema_extra={"loss": cls.__name__}))
+        fields[name] = (hints[name], Field(param.default, description=helps.get(name, "")))
     return fields
 
 

@@ -58,6 +58,20 @@ def test_recipe_modules_import_only_the_library_and_the_recipes_extra():
     assert not {k: v for k, v in offenders.items() if v}
 
 
+def test_the_recipes_extra_installs_what_the_recipe_imports():
+    import re
+
+    import tomllib
+
+    extra = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]["recipes"]
+    declared = {re.match(r"[A-Za-z0-9_.-]+", spec)[0].lower() for spec in extra}
+    # import name -> distribution (omegaconf is hydra-core's own dependency)
+    distributions = {"hydra": "hydra-core", "omegaconf": "hydra-core", "pydantic": "pydantic", "tqdm": "tqdm",
+                     "gymnasium": "gymnasium"}
+    assert set(distributions) == RECIPE_DEPENDENCIES - LIBRARY_DEPENDENCIES - {"csac_recipe"}
+    assert set(distributions.values()) <= declared, sorted(declared)
+
+
 def test_neither_library_nor_recipe_imports_the_study():
     modules = [*PACKAGE.rglob("*.py"), *RECIPE.rglob("*.py"), *(ROOT / "recipes").rglob("*.py")]
     offenders = {str(p.relative_to(ROOT)): sorted(m for m in _imported_modules(p) if m.split(".")[0] == "study")
