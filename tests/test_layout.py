@@ -60,10 +60,9 @@ def test_recipe_modules_import_only_the_library_and_the_recipes_extra():
 
 def test_the_recipes_extra_installs_what_the_recipe_imports():
     import re
+    from importlib.metadata import requires
 
-    import tomllib
-
-    extra = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]["recipes"]
+    extra = [spec for spec in requires("torchrl_csac") if re.search(r"extra\s*==\s*.recipes.", spec)]
     declared = {re.match(r"[A-Za-z0-9_.-]+", spec)[0].lower() for spec in extra}
     # import name -> distribution (omegaconf is hydra-core's own dependency)
     distributions = {"hydra": "hydra-core", "omegaconf": "hydra-core", "pydantic": "pydantic", "tqdm": "tqdm",
