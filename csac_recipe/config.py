@@ -155,6 +155,8 @@ class TD3LossConfig(LossConfig):
     policy_delay: int = key(2, "the actor and the targets are updated every this many critic updates", ge=1)
 
 
+#: Choices of CSAC's losses that the recipe does not offer, and why.
+_CHOICES_LEFT_OUT = {"manual": "the recipe never calls `update_prior()`"}
 #: Keywords of CSAC's losses that the recipe sets itself: ``compute_kl=False`` builds ``loss=sac``
 #: for a population, ``num_members`` is ``population``.
 _SET_BY_THE_RECIPE = frozenset({"compute_kl", "num_members"})
@@ -167,7 +169,7 @@ def _docstring_help(cls: type) -> dict[str, str]:
     indent = (section[1] if section else "") + "    "
     entries = re.findall(rf"^{indent}(\w+) \([^)]*\): (.*?)(?=^{indent}\S|\Z)", section[2] if section else "",
                          flags=re.S | re.M)
-    greek = {r"\alpha": "α", r"\beta": "β", r"\tau": "τ", r"\pi_0": "π₀", r"\pi_\theta": "π", r"\pi": "π",
+    greek = {r"\alpha": "α", r"\beta": "β", r"\tau": "τ", r"\pi_0": "π₀", r"\pi_\theta": "π_θ", r"\pi": "π",
              r"\log": "log ", r"\leftarrow": "←", r"\,": " "}
     helps = {}
     for name, text in entries:
@@ -184,6 +186,11 @@ def _replace_all(text: str, table: Mapping[str, str]) -> str:
     return text
 
 
+def _numeric(hint: Any) -> bool:
+    """Whether a type is a number, or an optional one (whose range the loss checks)."""
+    return hint in (int, float) or any(a in (int, float) for a in get_args(hint))
+
+
 def loss_keys(cls: type, base: type[Section]) -> dict[str, tuple[Any, FieldInfo]]:
     """The keyword arguments of a CSAC loss that ``base`` does not declare, as pydantic fields:
     the signature's type and default, the docstring's help."""
@@ -193,7 +200,13 @@ def loss_keys(cls: type, base: type[Section]) -> dict[str, tuple[Any, FieldInfo]
     for name, param in inspect.signature(cls.__init__).parameters.items():
         if param.kind is not param.KEYWORD_ONLY or name in _SET_BY_THE_RECIPE or name in base.model_fields:
             continue
-        fields[name] = (hints[name], Field(param.default, description=helps.get(name, "")))
+        hint, help = hints[name], helps.get(name, "")
+        if get_origin(hint) is Literal and set(get_args(hint)) & set(_CHOICES_LEFT_OUT):
+            left_out = [c for c in get_args(hint) if c in _CHOICES_LEFT_OUT]
+            hint = Literal[tuple(c for c in get_args(hint) if c not in _CHOICES_LEFT_OUT)]
+            help += " " + " ".join(f"Not `{c}` here: {_CHOICES_LEFT_OUT[c]}." for c in left_out)
+        checked_by = {"checked_by": cls.__name__} if _numeric(hint) else None
+        fields[name] = (hint, Field(param.default, description=help, json_schema_extra=checked_by))
     return fields
 
 
@@ -399,6 +412,9 @@ def _choice(field: str, default: str, options: Mapping[str, type]) -> Any:
 
 
 _COLLECTOR_SCHEMAS = {**{c: CollectorConfig for c in COLLECTORS if c != "ray"}, "ray": RayCollectorConfig}
+#: (group, the key that selects its section, its default, the allowed values)
+_SELECTORS = (("loss", "name", None, tuple(LOSS_SCHEMAS)), ("env", "builder", "gym", tuple(ENV_SCHEMAS)),
+              ("collector", "type", "single", COLLECTORS))
 
 
 class RecipeConfig(Section):
@@ -496,19 +512,37 @@ def check(cfg: Mapping[str, Any], *, resumed_frames: int = 0) -> dict[str, Any]:
         raise ConfigError(
             "loss is missing: choose loss=csac, loss=sac, loss=td3, loss=discrete_csac or loss=discrete_sac"
         )
-    if loss.get("name") not in LOSS_SCHEMAS:
-        _fail("loss.name", loss.get("name"), _alternatives(list(LOSS_SCHEMAS)))
-    env = cfg.get("env")
-    builder = env.get("builder", "gym") if isinstance(env, Mapping) else "gym"
-    if builder not in ENV_SCHEMAS:
-        _fail("env.builder", builder, _alternatives(list(ENV_SCHEMAS)))
+    for group, selector, default, options in _SELECTORS:
+        values = cfg.get(group)
+        picked = values.get(selector, default) if isinstance(values, Mapping) else default
+        if not isinstance(picked, str) or picked not in options:
+            _fail(f"{group}.{selector}", picked, "one of " + ", ".join(map(repr, options)))
+    missing = _first_missing(cfg, RecipeConfig)
+    if missing:
+        raise ConfigError(f"{missing} is missing")
     try:
         checked = RecipeConfig.model_validate(cfg).model_dump()
     except ValidationError as err:
         raise ConfigError(_one_line(err, cfg)) from None
-    _check_loss_arguments(checked["loss"])
+    _check_loss_arguments(checked["loss"], cfg["loss"])
     _check_rules(checked, resumed_frames)
     return checked
+
+
+def _first_missing(values: Mapping[str, Any], section: type[Section], prefix: str = "") -> str | None:
+    """The first key of ``section`` that ``values`` lacks (a config is given whole: Hydra composes
+    every key, and a default is not filled in behind the user's back)."""
+    for name, field in section.model_fields.items():
+        if name not in values:
+            return prefix + name
+        value = values[name]
+        nested = section_schema(name, value) if section is RecipeConfig and name in _SELECTED_GROUPS else (
+            _section_type(field))
+        if nested is not None and isinstance(value, Mapping):
+            missing = _first_missing(value, nested, f"{prefix}{name}.")
+            if missing:
+                return missing
+    return None
 
 
 def _one_line(err: ValidationError, cfg: Mapping[str, Any]) -> str:
@@ -523,7 +557,13 @@ def _one_line(err: ValidationError, cfg: Mapping[str, Any]) -> str:
         return f"{path}={value!r} is not allowed: {error['msg']}"
     if section is not None:
         return f"{path}={value!r} is not allowed: expected a config group"
-    return f"{path}={value!r} is not allowed: expected {allowed_text(field)}"
+    allowed = allowed_text(field)
+    if error["type"] == "finite_number":
+        allowed = f"a finite value: {allowed}"
+    checked_by = (field.json_schema_extra or {}).get("checked_by")
+    if checked_by:  # the range is the loss's own check, which its help states
+        allowed += f" ({checked_by}: {field.description})"
+    return f"{path}={value!r} is not allowed: expected {allowed}"
 
 
 #: The groups whose section one of their values selects: a union tagged by that value.
@@ -556,7 +596,7 @@ def _section_type(field: FieldInfo) -> type[Section] | None:
     return annotation if isinstance(annotation, type) and issubclass(annotation, Section) else None
 
 
-def _check_loss_arguments(loss_cfg: dict[str, Any]) -> None:
+def _check_loss_arguments(loss_cfg: dict[str, Any], given_cfg: Mapping[str, Any]) -> None:
     """A CSAC loss's own argument checks (ranges and the rules between its keywords), on the
     loss group's values; ``loss=sac`` is checked as the ``CSACLoss`` at ``beta=0`` it may be built as."""
     name = loss_cfg["name"]
@@ -572,9 +612,10 @@ def _check_loss_arguments(loss_cfg: dict[str, Any]) -> None:
     except ValueError as err:
         message = str(err).rstrip(".")
         named = re.match(r"\w+", message)[0]
+        checker = "CSACLoss(beta=0), as which loss=sac is built" if name == "sac" else loss_class.__name__
         if named in loss_cfg:
-            raise ConfigError(f"loss.{named}={loss_cfg[named]!r} is not allowed by {loss_class.__name__}: "
-                              f"{message}") from None
+            raise ConfigError(f"loss.{named}={given_cfg.get(named, loss_cfg[named])!r} is not allowed by "
+                              f"{checker}: {message}") from None
         raise ConfigError(f"loss: {message}") from None
 
 
@@ -796,11 +837,6 @@ def register() -> None:
         store.store(group="schema/" + group if group else "schema", name=name, node=node)
 
 
-def _alternatives(options: Sequence[Any]) -> str:
-    words = [repr(o) if isinstance(o, str) else str(o).lower() for o in options]
-    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
-
-
 def _describe(annotation: Any, metadata: Sequence[Any] = ()) -> list[str]:
     """What a type admits, in words, as alternatives (``["'auto'", "a number in (0.0, 1.0]"]``)."""
     if get_origin(annotation) is Annotated:
@@ -892,6 +928,8 @@ def markdown_table(cls: type[Section], prefix: str = "", *, skip: Sequence[str] 
                 allowed = "set by the option"
             else:
                 allowed = allowed_text(field)
+                if (field.json_schema_extra or {}).get("checked_by"):
+                    allowed += f"; the range is `{field.json_schema_extra['checked_by']}`'s check"
             rows.append(f"| `{prefix}{pre}{name}` | {_format_default(default)} | {allowed} | {field.description} |")
 
     add(cls, "")

@@ -751,7 +751,7 @@ def test_compiled_forward_matches_eager():
     "kwargs, message",
     [
         ({"beta": -0.1}, "beta must be >= 0"),
-        ({"beta": 0.0, "target_kl": 0.1}, "target_kl must be > 0 and beta > 0"),
+        ({"beta": 0.0, "target_kl": 0.1}, "beta must be > 0 when target_kl is set"),
         ({"target_kl": -1.0}, "target_kl must be > 0"),
         ({"prior_update": "polyak"}, "prior_update must be one of ('soft', 'hard', 'step', 'manual')"),
         ({"prior_tau": 0.0}, "prior_tau must be in (0, 1]"),

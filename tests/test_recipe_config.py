@@ -111,7 +111,14 @@ def test_env_version_override_selects_v5():
 
 
 BAD = [
-    ("loss.prior_update=foo", "loss.prior_update='foo'", "'soft', 'hard', 'step', 'manual'"),
+    ("loss.prior_update=foo", "loss.prior_update='foo'", "one of 'soft', 'hard', 'step'"),
+    ("loss.prior_update=manual", "loss.prior_update='manual'", "one of 'soft', 'hard', 'step'"),
+    ("~loss.meta_lr", "loss.meta_lr is missing", ""),
+    ("~env.shift", "env.shift is missing", ""),
+    ("collector.type=foo", "collector.type='foo'", "'single', 'multi_sync', 'multi_async', 'ray'"),
+    ("loss.name=[]", "loss.name=[]", "'sac', 'csac'"),
+    ("loss.beta=inf", "loss.beta=inf", "a finite value: a number (CSACLoss: weight of the KL penalty"),
+    ("loss.prior_tau=abc", "loss.prior_tau='abc'", "in (0, 1]"),
     ("loss.kl_estimator=mc", "loss.kl_estimator", "'exact', 'sample'"),
     ("loss.beta=-1", "loss.beta=-1", "by CSACLoss: beta must be >= 0"),
     ("loss.target_kl=0", "loss.target_kl=0", "target_kl must be > 0"),
@@ -119,7 +126,7 @@ BAD = [
     ("loss.prior_period=0", "loss.prior_period=0", "prior_period must be an integer >= 1"),
     ("loss.beta=true", "loss.beta=True", "expected a number"),
     ("loss=discrete_csac env=cartpole loss.prior_tau=0", "loss.prior_tau=0", "by DiscreteCSACLoss"),
-    ("loss.target_kl=0.1 loss.beta=0", "loss.target_kl=0.1", "beta > 0"),
+    ("loss.target_kl=0.1 loss.beta=0", "loss.beta=0 is not allowed", "beta must be > 0 when target_kl is set"),
     ("loss.kl_prior_grad=false", "loss.kl_prior_grad=False", "kl_estimator='sample'"),
     ("+loss.lr=0.1", "loss.lr is not a known key", "prior_tau"),
     ("optim.lr_actor=1e999", "optim.lr_actor=inf", "(0.0, inf)"),
@@ -207,7 +214,7 @@ def test_command_line_exits_2_with_one_line_on_a_bad_value_before_building_anyth
     )
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    expected = "error: loss.prior_update='foo' is not allowed: expected one of 'soft', 'hard', 'step', 'manual'"
+    expected = "error: loss.prior_update='foo' is not allowed: expected one of 'soft', 'hard', 'step'"
     assert lines[-1].startswith(expected), lines
     assert not any("Traceback" in line for line in lines)
     assert not (tmp_path / "run" / "checkpoints").exists()

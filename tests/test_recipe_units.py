@@ -161,8 +161,9 @@ def test_resumed_config_gains_keys_added_after_the_checkpoint_but_not_another_op
     assert config.compile.module_guards is False and config.compile.enabled is True
     assert config.loss == OmegaConf.create(saved["loss"])  # no CSAC keys (beta, prior_update, ...)
     assert validate(config)["loss"]["name"] == "sac"
-    # Validation alone gives a key that a config lacks its declared default.
-    assert validate(OmegaConf.create(saved))["compile"]["module_guards"] is False
+    # Without the completion the old config fails validation on the missing key.
+    with pytest.raises(ValueError, match="compile.module_guards is missing"):
+        validate(OmegaConf.create(saved))
 
 
 def test_mode_evaluation_policy_acts_with_the_actors_squashed_mode_and_current_weights():

@@ -47,10 +47,10 @@ def _check_arguments(*, beta, target_kl, prior_update, prior_tau, prior_period, 
         )
     if not beta >= 0:
         raise ValueError(f"beta must be >= 0, got {beta}.")
-    if target_kl is not None and not (target_kl > 0 and beta > 0):
-        raise ValueError(
-            f"target_kl must be > 0 and beta > 0 when beta adapts, got target_kl={target_kl}, beta={beta}."
-        )
+    if target_kl is not None and not target_kl > 0:
+        raise ValueError(f"target_kl must be > 0 (or None), got {target_kl}.")
+    if target_kl is not None and not beta > 0:
+        raise ValueError(f"beta must be > 0 when target_kl is set (beta adapts in log space), got {beta}.")
     if prior_update not in PRIOR_UPDATES:
         raise ValueError(f"prior_update must be one of {PRIOR_UPDATES}, got {prior_update!r}.")
     if not 0 < prior_tau <= 1:

@@ -80,11 +80,11 @@ class CSACLoss(MemberReductions, SACLoss):
             a parameter trained by dual ascent towards this KL (nats per state), through the extra
             ``loss_beta`` output.
             Defaults to ``None`` (fixed :math:`\beta`).
-        prior_update (str, optional): how the prior follows the actor. ``"soft"``:
-            :math:`\pi_0 \leftarrow (1-\tau)\pi_0 + \tau\pi_\theta` at every update; ``"hard"``:
-            :math:`\pi_0 \leftarrow \pi_\theta` every ``prior_period`` updates; ``"step"``: copied
-            before every update (the KL is then zero: an ablation, not a method); ``"manual"``: only
-            when :meth:`update_prior` is called. Defaults to ``"soft"``.
+        prior_update (str, optional): how the prior follows the actor. ``"soft"``: a Polyak step
+            of weight ``prior_tau`` towards the actor at every update; ``"hard"``: a copy of the
+            actor every ``prior_period`` updates; ``"step"``: a copy before every update (the KL is
+            then zero: an ablation, not a method); ``"manual"``: only when :meth:`update_prior` is
+            called. Defaults to ``"soft"``.
         prior_tau (float, optional): Polyak weight of the actor in the ``"soft"`` schedule, in
             (0, 1]. Defaults to ``0.005``.
         prior_period (int, optional): updates between copies in the ``"hard"`` schedule, >= 1.
