@@ -30,7 +30,7 @@ from pydantic.fields import FieldInfo
 
 from csac_recipe.collectors import COLLECTORS
 from csac_recipe.loggers import LOGGERS
-from csac_recipe.losses import VALUE_ESTIMATORS
+from csac_recipe.losses import VALUE_ESTIMATORS, own_keywords
 from csac_recipe.models import ACTIVATIONS, EVAL_ACTIONS, SCALE_MAPPINGS
 from csac_recipe.replay import STORAGES
 from torchrl_csac.objectives import _checks
@@ -195,18 +195,17 @@ def loss_keys(cls: type, base: type[Section]) -> dict[str, tuple[Any, FieldInfo]
     """The keyword arguments of a CSAC loss that ``base`` does not declare, as pydantic fields:
     the signature's type and default, the docstring's help."""
     helps = _docstring_help(cls)
-    hints = typing.get_type_hints(cls.__init__)
     fields = {}
-    for name, param in inspect.signature(cls.__init__).parameters.items():
-        if param.kind is not param.KEYWORD_ONLY or name in _SET_BY_THE_RECIPE or name in base.model_fields:
+    for name, hint, default in own_keywords(cls):
+        if name in _SET_BY_THE_RECIPE or name in base.model_fields:
             continue
-        hint, help = hints[name], helps.get(name, "")
+        help = helps.get(name, "")
         if get_origin(hint) is Literal and set(get_args(hint)) & set(_CHOICES_LEFT_OUT):
             left_out = [c for c in get_args(hint) if c in _CHOICES_LEFT_OUT]
             hint = Literal[tuple(c for c in get_args(hint) if c not in _CHOICES_LEFT_OUT)]
             help += " " + " ".join(f"Not `{c}` here: {_CHOICES_LEFT_OUT[c]}." for c in left_out)
         checked_by = {"checked_by": cls.__name__} if _numeric(hint) else None
-        fields[name] = (hint, Field(param.default, description=help, json_schema_extra=checked_by))
+        fields[name] = (hint, Field(default, description=help, json_schema_extra=checked_by))
     return fields
 
 
@@ -400,21 +399,33 @@ GROUP_SCHEMAS: dict[str, type[Section]] = {
 }
 
 
-def _choice(field: str, default: str, options: Mapping[str, type]) -> Any:
-    """A group whose section is picked by one of its values (``loss.name``, ``env.builder``,
-    ``collector.type``): a union of the sections, tagged by that value."""
-    def tag(value: Any) -> str | None:
-        picked = value.get(field, default) if isinstance(value, Mapping) else getattr(value, field, default)
-        return picked if picked in options else None
+#: The groups whose section one of their values selects: group -> (that key, its value when the
+#: group does not give it, value -> section).
+SELECTED_GROUPS: dict[str, tuple[str, str | None, dict[str, type[Section]]]] = {
+    "loss": ("name", None, LOSS_SCHEMAS),
+    "env": ("builder", "gym", ENV_SCHEMAS),
+    "collector": ("type", "single", {**{c: CollectorConfig for c in COLLECTORS if c != "ray"},
+                                     "ray": RayCollectorConfig}),
+}
+
+
+def _selected(group: str, values: Any) -> Any:
+    """The value that picks a selected group's section (``loss.name``, ...), given or defaulted."""
+    key, default, _ = SELECTED_GROUPS[group]
+    return values.get(key, default) if isinstance(values, Mapping) else getattr(values, key, default)
+
+
+def _choice(group: str) -> Any:
+    """A selected group's type: a union of its sections, tagged by the value that picks one."""
+    options = SELECTED_GROUPS[group][2]
+
+    def tag(values: Any) -> str | None:
+        picked = _selected(group, values)
+        return picked if isinstance(picked, str) and picked in options else None
 
     members = tuple(Annotated[cls, Tag(name)] for name, cls in options.items())
     return Annotated[Union[members], Discriminator(tag)]  # noqa: UP007  (a runtime tuple of members)
 
-
-_COLLECTOR_SCHEMAS = {**{c: CollectorConfig for c in COLLECTORS if c != "ray"}, "ray": RayCollectorConfig}
-#: (group, the key that selects its section, its default, the allowed values)
-_SELECTORS = (("loss", "name", None, tuple(LOSS_SCHEMAS)), ("env", "builder", "gym", tuple(ENV_SCHEMAS)),
-              ("collector", "type", "single", COLLECTORS))
 
 
 class RecipeConfig(Section):
@@ -442,26 +453,30 @@ class RecipeConfig(Section):
     logger: LoggerConfig = key(LoggerConfig(), "conf/logger")
     eval: EvalConfig = key(EvalConfig(), "conf/eval")
     checkpoint: CheckpointConfig = key(CheckpointConfig(), "conf/checkpoint")
-    env: _choice("builder", "gym", ENV_SCHEMAS) = key(GymEnvConfig(), "the task (conf/env)")
-    loss: _choice("name", "", LOSS_SCHEMAS) = key(CSACLossConfig(), "the objective (conf/loss)")
-    collector: _choice("type", "single", _COLLECTOR_SCHEMAS) = key(CollectorConfig(), "conf/collector")
+    env: _choice("env") = key(GymEnvConfig(), "the task (conf/env)")
+    loss: _choice("loss") = key(CSACLossConfig(), "the objective (conf/loss)")
+    collector: _choice("collector") = key(CollectorConfig(), "conf/collector")
 
 
-#: The top-level keys (those of ``conf/config.yaml`` itself, not of a group).
-TOP_LEVEL = tuple(name for name in RecipeConfig.model_fields if name not in (*GROUP_SCHEMAS, "env", "loss",
-                                                                              "collector"))
+#: The config groups, and the top-level keys (those of ``conf/config.yaml`` itself).
+GROUPS = (*GROUP_SCHEMAS, *SELECTED_GROUPS)
+TOP_LEVEL = tuple(name for name in RecipeConfig.model_fields if name not in GROUPS)
 
 
 def section_schema(group: str, values: Mapping[str, Any]) -> type[Section] | None:
     """The section of a config group, from the values that select it (``loss.name``,
     ``env.builder``, ``collector.type``); ``None`` for an unknown name or group."""
-    if group == "loss":
-        return LOSS_SCHEMAS.get(values.get("name"))
-    if group == "env":
-        return ENV_SCHEMAS.get(values.get("builder", "gym"))
-    if group == "collector":
-        return _COLLECTOR_SCHEMAS.get(values.get("type", "single"))
-    return GROUP_SCHEMAS.get(group)
+    if group not in SELECTED_GROUPS:
+        return GROUP_SCHEMAS.get(group)
+    picked = _selected(group, values)
+    return SELECTED_GROUPS[group][2].get(picked) if isinstance(picked, str) else None
+
+
+def _subsection(section: type[Section], name: str, value: Any) -> type[Section] | None:
+    """The section that key ``name`` of ``section`` holds, given its value; ``None`` for a plain key."""
+    if section is RecipeConfig and name in SELECTED_GROUPS:
+        return section_schema(name, value if isinstance(value, Mapping) else {})
+    return _section_type(section.model_fields[name])
 
 
 def defaults(cls: type[Section]) -> dict[str, Any]:
@@ -512,11 +527,9 @@ def check(cfg: Mapping[str, Any], *, resumed_frames: int = 0) -> dict[str, Any]:
         raise ConfigError(
             "loss is missing: choose loss=csac, loss=sac, loss=td3, loss=discrete_csac or loss=discrete_sac"
         )
-    for group, selector, default, options in _SELECTORS:
-        values = cfg.get(group)
-        picked = values.get(selector, default) if isinstance(values, Mapping) else default
-        if not isinstance(picked, str) or picked not in options:
-            _fail(f"{group}.{selector}", picked, "one of " + ", ".join(map(repr, options)))
+    for group, (selector, _, options) in SELECTED_GROUPS.items():
+        if section_schema(group, cfg.get(group)) is None:
+            _fail(f"{group}.{selector}", _selected(group, cfg.get(group)), "one of " + ", ".join(map(repr, options)))
     missing = _first_missing(cfg, RecipeConfig)
     if missing:
         raise ConfigError(f"{missing} is missing")
@@ -536,8 +549,7 @@ def _first_missing(values: Mapping[str, Any], section: type[Section], prefix: st
         if name not in values:
             return prefix + name
         value = values[name]
-        nested = section_schema(name, value) if section is RecipeConfig and name in _SELECTED_GROUPS else (
-            _section_type(field))
+        nested = _subsection(section, name, value)
         if nested is not None and isinstance(value, Mapping):
             missing = _first_missing(value, nested, f"{prefix}{name}.")
             if missing:
@@ -566,10 +578,6 @@ def _one_line(err: ValidationError, cfg: Mapping[str, Any]) -> str:
     return f"{path}={value!r} is not allowed: expected {allowed}"
 
 
-#: The groups whose section one of their values selects: a union tagged by that value.
-_SELECTED_GROUPS = ("loss", "env", "collector")
-
-
 def _locate(loc: tuple, cfg: Mapping[str, Any]) -> tuple[str, FieldInfo | None, type[Section] | None, Any]:
     """A pydantic error location as the config key it names: its dotted path, its field, the
     section it is (``None`` for a plain key) and the value given. The union tags and member labels
@@ -583,11 +591,9 @@ def _locate(loc: tuple, cfg: Mapping[str, Any]) -> tuple[str, FieldInfo | None, 
         field = section.model_fields[part]
         names.append(part)
         value = value.get(part) if isinstance(value, Mapping) else None
-        if section is RecipeConfig and part in _SELECTED_GROUPS:
-            section = section_schema(part, value if isinstance(value, Mapping) else {})
+        if section is RecipeConfig and part in SELECTED_GROUPS:
             parts = parts[1:]  # the union's tag
-        else:
-            section = _section_type(field)
+        section = _subsection(section, part, value)
     return ".".join(names), field, section, value
 
 
@@ -603,7 +609,8 @@ def _check_loss_arguments(loss_cfg: dict[str, Any], given_cfg: Mapping[str, Any]
     if name not in (*CSAC_PRESETS, "sac", "discrete_csac"):
         return
     loss_class = DiscreteCSACLoss if name == "discrete_csac" else CSACLoss
-    given = {"value_network": None, "kl_estimator": "exact", **_keyword_defaults(loss_class), **loss_cfg}
+    given = {"value_network": None, "kl_estimator": "exact",
+             **{name: default for name, _, default in own_keywords(loss_class)}, **loss_cfg}
     if name == "sac":
         given.update(beta=0.0, target_kl=None, compute_kl=False)
     wanted = inspect.signature(_checks._check_arguments).parameters
@@ -617,11 +624,6 @@ def _check_loss_arguments(loss_cfg: dict[str, Any], given_cfg: Mapping[str, Any]
             raise ConfigError(f"loss.{named}={given_cfg.get(named, loss_cfg[named])!r} is not allowed by "
                               f"{checker}: {message}") from None
         raise ConfigError(f"loss: {message}") from None
-
-
-def _keyword_defaults(cls: type) -> dict[str, Any]:
-    return {name: p.default for name, p in inspect.signature(cls.__init__).parameters.items()
-            if p.default is not inspect.Parameter.empty}
 
 
 def _check_rules(cfg: dict[str, Any], resumed_frames: int) -> None:
@@ -942,7 +944,7 @@ def _names(cls: type[Section]) -> tuple[str, ...]:
 
 #: The tables of docs/recipe.md: marker name -> (section, key prefix, keys left out).
 DOC_TABLES: dict[str, tuple[type[Section], str, tuple[str, ...]]] = {
-    "top": (RecipeConfig, "", (*GROUP_SCHEMAS, "env", "loss", "collector")),
+    "top": (RecipeConfig, "", GROUPS),
     "env-gym": (GymEnvConfig, "", ()),
     "env-pandareach": (PandaReachConfig, "", ("builder",)),
     "env-quadx_waypoints": (QuadXWaypointsConfig, "", ("builder",)),

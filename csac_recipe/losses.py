@@ -7,6 +7,7 @@ with the same ``SoftUpdate``; only the objective differs.
 from __future__ import annotations
 
 import inspect
+import typing
 from collections.abc import Mapping
 from typing import Any
 
@@ -51,6 +52,14 @@ def constructor_keywords(cls: type) -> frozenset[str]:
         if not any(p.kind is p.VAR_KEYWORD for p in params):
             break
     return frozenset(names - {"self"})
+
+
+def own_keywords(cls: type) -> list[tuple[str, Any, Any]]:
+    """``(name, type, default)`` of each keyword-only argument of ``cls``'s own ``__init__``, its
+    type annotation resolved (the losses' config keys are read off these)."""
+    hints = typing.get_type_hints(cls.__init__)
+    return [(name, hints[name], p.default) for name, p in inspect.signature(cls.__init__).parameters.items()
+            if p.kind is p.KEYWORD_ONLY]
 
 
 def _kwargs(loss_cfg: Mapping[str, Any], cls: type, action_spec=None) -> dict[str, Any]:

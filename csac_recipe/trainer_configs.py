@@ -10,12 +10,12 @@ signature.
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import typing
 from typing import Any
 
 from torchrl.trainers.algorithms.configs.objectives import SACLossConfig
 
+from csac_recipe.losses import own_keywords
 from torchrl_csac.objectives.csac import CSACLoss
 
 __all__ = ["CSACTrainerLossConfig", "register_configs"]
@@ -41,11 +41,9 @@ def _make_csac_loss(*args, **kwargs):
 def _csac_fields() -> list[tuple[str, Any, Any]]:
     """CSACLoss's keyword arguments that SACLoss lacks, with their types and defaults (the
     population's ``num_members`` left out: TorchRL's trainers train one run)."""
-    hints = typing.get_type_hints(CSACLoss.__init__)
     base = {f.name for f in dataclasses.fields(SACLossConfig)}
-    return [(name, _omegaconf_type(hints[name]), dataclasses.field(default=p.default))
-            for name, p in inspect.signature(CSACLoss.__init__).parameters.items()
-            if p.kind is p.KEYWORD_ONLY and name not in base and name != "num_members"]
+    return [(name, _omegaconf_type(hint), dataclasses.field(default=default))
+            for name, hint, default in own_keywords(CSACLoss) if name not in base and name != "num_members"]
 
 
 def _omegaconf_type(hint: Any) -> Any:
